@@ -1,0 +1,7 @@
+//! The command-line front end: reads files, calls the library, prints. One file per command.
+
+pub mod check;
+pub mod explain;
+pub mod lower;
+pub mod synth;
+pub mod tba;

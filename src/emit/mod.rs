@@ -1,0 +1,1 @@
+//! Emitting plans: text, JSON, SVG.

@@ -1,0 +1,21 @@
+//! mitlc: compiler, checker and synthesizer for teams of robots with coupled dynamics and
+//! MITL tasks. See `ARCHITECTURE.md` for the stages and their interfaces.
+//!
+//! The library does no I/O: it takes texts and returns values and diagnostics. The binary
+//! (`src/main.rs`, `src/cli/`) reads files and prints.
+
+pub mod diag;
+pub mod geometry;
+pub mod model;
+pub mod rational;
+pub mod render;
+pub mod span;
+
+pub mod check;
+pub mod syntax;
+
+pub mod dynamics;
+pub mod emit;
+pub mod mitl;
+pub mod rocp;
+pub mod search;

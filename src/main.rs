@@ -1,0 +1,49 @@
+//! The `mitlc` binary. All I/O lives here and in `cli/`.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "mitlc",
+    version,
+    about = "Check and synthesize plans for teams of robots with coupled dynamics and MITL tasks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Parse and type-check specs; print a summary or diagnostics.
+    Check(cli::check::Args),
+    /// Print the long explanation of a diagnostic code.
+    Explain(cli::explain::Args),
+    /// Lower a task to a timed Büchi automaton and print it.
+    Tba(cli::tba::Args),
+    /// Lower one transition to its ROCP, solve it and print the instance and solution.
+    Lower(cli::lower::Args),
+    /// Synthesize, execute and validate a plan.
+    Synth(cli::synth::Args),
+}
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    let code = match &cli.command {
+        Command::Check(a) => cli::check::run(a),
+        Command::Explain(a) => cli::explain::run(a),
+        Command::Tba(a) => cli::tba::run(a),
+        Command::Lower(a) => cli::lower::run(a),
+        Command::Synth(a) => cli::synth::run(a),
+    };
+    std::process::exit(code);
+}

@@ -1,0 +1,29 @@
+//! MITL: the formula AST, its lowering to timed Büchi automata, and the direct evaluator of
+//! Definition 4 (the semantic oracle).
+
+pub mod formula;
+pub mod word;
+
+use crate::rational::Q;
+use std::fmt::Debug;
+use std::hash::Hash;
+
+/// A set of propositions as a bit mask: bit `k` is the automaton's `props()[k]`.
+pub type Letter = u64;
+
+/// The run semantics of a timed Büchi automaton over timed words whose time stamps are
+/// strictly increasing multiples of δ, as the product (Def. 10) consumes it.
+///
+/// A state is a location with its clock valuation (saturated above the largest constant), so
+/// the reachable state space is finite. `initial(a0)` are the states after reading position 0
+/// (time 0, letter `a0`); `successors(s, d, a)` are the states after letting `d > 0` elapse and
+/// reading the next position's letter `a`. A run is accepting iff for every acceptance set
+/// `k < acceptance_sets()` it visits states with bit `k` of `accepting(s)` set infinitely often.
+pub trait TimedAutomaton {
+    type State: Clone + Eq + Hash + Ord + Debug + Send + Sync;
+    fn props(&self) -> &[String];
+    fn acceptance_sets(&self) -> usize;
+    fn initial(&self, letter: Letter) -> Vec<Self::State>;
+    fn successors(&self, s: &Self::State, delay: &Q, letter: Letter) -> Vec<Self::State>;
+    fn accepting(&self, s: &Self::State) -> u64;
+}

@@ -1,0 +1,1 @@
+//! Product (Def. 10) and search for accepting lasso runs (SEMANTICS §8).
