@@ -138,3 +138,39 @@ impl Formula {
         out
     }
 }
+
+impl std::fmt::Display for Interval {
+    /// Canonical form: `[15, 27]`, `(0, 7.5]`, `[2, inf)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::rational::display;
+        let open = if self.lo_closed { '[' } else { '(' };
+        match &self.hi {
+            None => write!(f, "{open}{}, inf)", display(&self.lo)),
+            Some(h) => {
+                let close = if self.hi_closed { ']' } else { ')' };
+                write!(f, "{open}{}, {}{close}", display(&self.lo), display(h))
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for Formula {
+    /// Canonical ASCII form, fully parenthesized binary operators:
+    /// `F[15, 27] red`, `(p U[0, 5] q)`, `G[0, inf) (p -> F[2, 4] q)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use FormulaKind::*;
+        match &self.kind {
+            True => write!(f, "true"),
+            False => write!(f, "false"),
+            Prop(p) => write!(f, "{p}"),
+            Not(a) => write!(f, "!{a}"),
+            And(a, b) => write!(f, "({a} && {b})"),
+            Or(a, b) => write!(f, "({a} || {b})"),
+            Implies(a, b) => write!(f, "({a} -> {b})"),
+            Next(i, a) => write!(f, "X{i} {a}"),
+            Eventually(i, a) => write!(f, "F{i} {a}"),
+            Always(i, a) => write!(f, "G{i} {a}"),
+            Until(i, a, b) => write!(f, "({a} U{i} {b})"),
+        }
+    }
+}
