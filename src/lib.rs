@@ -19,3 +19,4 @@ pub mod emit;
 pub mod mitl;
 pub mod rocp;
 pub mod search;
+pub mod validate;

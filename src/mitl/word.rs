@@ -11,7 +11,7 @@ use std::collections::BTreeSet;
 /// Well-formed when `n ≥ 1`, `loop_start < n`, `times` strictly increasing with
 /// `times[0] = 0` not required (but non-negative), and
 /// `period > times[n-1] − times[loop_start]` (so time keeps increasing across the wrap).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct LassoWord {
     pub letters: Vec<BTreeSet<String>>,
     pub times: Vec<Q>,

@@ -1,0 +1,558 @@
+//! Realization and validation (SEMANTICS §9): execute a plan in closed-loop simulation of the
+//! true coupled dynamics and check it.
+//!
+//! Every agent runs its sampled-data NMPC at every sample with the measured positions of its
+//! neighbours; the team is integrated jointly with RK4 at step ≤ h/10. Checked at every
+//! integration step: the corridor of the current transition, connectivity with every
+//! neighbour, the input bound; at every t_k: the planned cell and the terminal set. Then each
+//! agent's task is evaluated on the timed word of its trajectory (cells at t_k = k·T) by the
+//! direct evaluator of Definition 4. The prefix and at least two turns of the cycle are run.
+
+use crate::dynamics::Coupling;
+use crate::geometry::{Dir, Grid, Hex, Side};
+use crate::mitl::word::LassoWord;
+use crate::model::Model;
+use crate::rational::Q;
+use serde::Serialize;
+use std::collections::BTreeSet;
+
+/// One agent's planned lasso of cells: `cells[0]` is the start cell; after the last cell the
+/// run continues at `cells[loop_start]`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct CellRun {
+    pub cells: Vec<Hex>,
+    pub loop_start: usize,
+}
+
+impl CellRun {
+    /// The planned cell at step `k` (the lasso unrolled).
+    pub fn cell_at(&self, k: usize) -> Hex {
+        let n = self.cells.len();
+        if k < n {
+            return self.cells[k];
+        }
+        let c = n - self.loop_start;
+        self.cells[self.loop_start + (k - n) % c]
+    }
+
+    pub fn cycle_len(&self) -> usize {
+        self.cells.len() - self.loop_start
+    }
+
+    pub fn is_well_formed(&self) -> bool {
+        !self.cells.is_empty() && self.loop_start < self.cells.len()
+    }
+}
+
+/// A request to an agent's sampled-data controller: the first input of the decreasing-horizon
+/// ROCP at sample `z` of the transition from `cell` in direction `dir`.
+#[derive(Clone, Debug)]
+pub struct ControlRequest<'a> {
+    pub agent: usize,
+    pub x: [f64; 2],
+    pub cell: Hex,
+    pub dir: Dir,
+    pub z: u32,
+    /// Measured positions of the agent's neighbours, in `Agent::neighbours` order.
+    pub nbr_pos: &'a [[f64; 2]],
+}
+
+/// The closed-loop controller of every agent (the ROCP solved by SCP, wired in by `synth`).
+pub trait Controller: Sync {
+    fn first_input(&self, req: &ControlRequest<'_>) -> Result<[f64; 2], String>;
+}
+
+/// What went wrong first.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FailureKind {
+    Corridor {
+        side: Side,
+        margin: f64,
+    },
+    Connectivity {
+        other: usize,
+        distance: f64,
+        radius: f64,
+    },
+    InputBound {
+        norm: f64,
+        umax: f64,
+    },
+    WrongCell {
+        expected: Hex,
+        actual: Option<Hex>,
+    },
+    Terminal {
+        distance: f64,
+        eps: f64,
+    },
+    Controller {
+        message: String,
+    },
+    NotAdjacent {
+        from: Hex,
+        to: Hex,
+    },
+    NonFinite,
+}
+
+/// The first failure, with the transition (agent, cell, direction, neighbours' cells) to block.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Failure {
+    pub agent: usize,
+    pub step: usize,
+    pub time: f64,
+    pub kind: FailureKind,
+    pub cell: Hex,
+    pub dir: Option<Dir>,
+    pub context: Vec<Hex>,
+}
+
+/// An extreme value with where it was attained.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Extreme {
+    pub value: f64,
+    pub agent: usize,
+    pub other: Option<usize>,
+    pub time: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Validation {
+    /// Transitions simulated (prefix plus the turns of the cycle).
+    pub steps: usize,
+    pub substeps_per_sample: u32,
+    /// Time of every integration step, shared by all agents.
+    pub times: Vec<f64>,
+    /// Position of every agent at every entry of `times`.
+    pub trajectories: Vec<Vec<[f64; 2]>>,
+    /// Input of every agent at every sample.
+    pub inputs: Vec<Vec<[f64; 2]>>,
+    /// Smallest corridor margin (distance to the nearest corridor side; ≥ 0 inside).
+    pub min_corridor_margin: Option<Extreme>,
+    /// Largest `‖x_i − x_j‖ / r_ij` over neighbour pairs (≤ 1 means connected).
+    pub max_connectivity_ratio: Option<Extreme>,
+    /// Largest `‖u_i‖ / u_max`.
+    pub max_input_ratio: Option<Extreme>,
+    /// Largest distance to the target centre at the end of a transition, over ε.
+    pub max_terminal_ratio: Option<Extreme>,
+    pub failure: Option<Failure>,
+    /// Each agent's timed word read off its trajectory.
+    pub words: Vec<Option<LassoWord>>,
+    /// Each agent's task on its word (`None` for an agent without a task).
+    pub verdicts: Vec<Option<bool>>,
+}
+
+impl Validation {
+    pub fn passed(&self) -> bool {
+        self.failure.is_none() && self.verdicts.iter().all(|v| v.unwrap_or(true))
+    }
+}
+
+fn dir_between(a: Hex, b: Hex) -> Option<Dir> {
+    Dir::ALL.iter().copied().find(|d| a.step(*d) == b)
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+fn update_max(
+    slot: &mut Option<Extreme>,
+    value: f64,
+    agent: usize,
+    other: Option<usize>,
+    time: f64,
+) {
+    if slot.as_ref().is_none_or(|e| value > e.value) {
+        *slot = Some(Extreme {
+            value,
+            agent,
+            other,
+            time,
+        });
+    }
+}
+
+fn update_min(slot: &mut Option<Extreme>, value: f64, agent: usize, time: f64) {
+    if slot.as_ref().is_none_or(|e| value < e.value) {
+        *slot = Some(Extreme {
+            value,
+            agent,
+            other: None,
+            time,
+        });
+    }
+}
+
+/// Tolerances of the checks, absolute, in workspace units (and relative for the input).
+pub const POS_TOL: f64 = 1e-6;
+pub const INPUT_REL_TOL: f64 = 1e-6;
+
+/// One RK4 step of the whole team with inputs held: agent `i`'s neighbour slot `k` is agent
+/// `model.agents[i].neighbours[k]`.
+fn rk4_team(model: &Model, f: &[&dyn Coupling], xs: &mut [[f64; 2]], us: &[[f64; 2]], dt: f64) {
+    let n = xs.len();
+    let deriv = |pos: &[[f64; 2]]| -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|i| {
+                let nb: Vec<[f64; 2]> =
+                    model.agents[i].neighbours.iter().map(|&j| pos[j]).collect();
+                let v = f[i].eval(pos[i], &nb);
+                [v[0] + us[i][0], v[1] + us[i][1]]
+            })
+            .collect()
+    };
+    let add = |a: &[[f64; 2]], k: &[[f64; 2]], s: f64| -> Vec<[f64; 2]> {
+        a.iter()
+            .zip(k)
+            .map(|(p, d)| [p[0] + s * d[0], p[1] + s * d[1]])
+            .collect()
+    };
+    let k1 = deriv(xs);
+    let k2 = deriv(&add(xs, &k1, dt / 2.0));
+    let k3 = deriv(&add(xs, &k2, dt / 2.0));
+    let k4 = deriv(&add(xs, &k3, dt));
+    for i in 0..n {
+        for c in 0..2 {
+            xs[i][c] += dt / 6.0 * (k1[i][c] + 2.0 * k2[i][c] + 2.0 * k3[i][c] + k4[i][c]);
+        }
+    }
+}
+
+/// Options of a validation run.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Turns of each cycle to run after the prefix (at least 2).
+    pub turns: usize,
+    /// RK4 steps per sampling period (at least 10, SEMANTICS §9).
+    pub substeps_per_sample: u32,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            turns: 2,
+            substeps_per_sample: 10,
+        }
+    }
+}
+
+/// Runs the closed loop of the whole team along `runs` (one per agent) and checks it.
+/// `holds(agent, word)` evaluates the agent's task (the evaluator of Definition 4).
+pub fn validate(
+    model: &Model,
+    f: &[&dyn Coupling],
+    ctrl: &dyn Controller,
+    runs: &[CellRun],
+    holds: &dyn Fn(usize, &LassoWord) -> bool,
+    opts: &Options,
+) -> Validation {
+    let grid: &Grid = &model.grid;
+    let n = model.agents.len();
+    let m = model.timing.samples_per_step.max(1);
+    let step_t = crate::rational::to_f64(&model.timing.step);
+    let h = step_t / f64::from(m);
+    let subs = opts.substeps_per_sample.max(10);
+    let dt = h / f64::from(subs);
+    let turns = opts.turns.max(2);
+    let steps = runs
+        .iter()
+        .map(|r| r.loop_start + turns * r.cycle_len())
+        .max()
+        .unwrap_or(0);
+
+    let mut v = Validation {
+        steps,
+        substeps_per_sample: subs,
+        times: vec![0.0],
+        trajectories: model.agents.iter().map(|a| vec![a.start]).collect(),
+        inputs: vec![Vec::new(); n],
+        min_corridor_margin: None,
+        max_connectivity_ratio: None,
+        max_input_ratio: None,
+        max_terminal_ratio: None,
+        failure: None,
+        words: vec![None; n],
+        verdicts: vec![None; n],
+    };
+    if runs.len() != n || runs.iter().any(|r| !r.is_well_formed()) {
+        return v;
+    }
+    let mut xs: Vec<[f64; 2]> = model.agents.iter().map(|a| a.start).collect();
+    // Cells actually occupied at every t_k, read off the trajectory.
+    let mut seen: Vec<Vec<Option<Hex>>> = xs.iter().map(|x| vec![grid.cell_of(*x)]).collect();
+
+    'steps: for k in 0..steps {
+        let t0 = k as f64 * step_t;
+        let cells: Vec<Hex> = runs.iter().map(|r| r.cell_at(k)).collect();
+        let mut dirs = Vec::with_capacity(n);
+        for i in 0..n {
+            let next = runs[i].cell_at(k + 1);
+            match dir_between(cells[i], next) {
+                Some(d) => dirs.push(d),
+                None => {
+                    v.failure = Some(failure(
+                        model,
+                        i,
+                        k,
+                        t0,
+                        cells[i],
+                        None,
+                        &cells,
+                        FailureKind::NotAdjacent {
+                            from: cells[i],
+                            to: next,
+                        },
+                    ));
+                    break 'steps;
+                }
+            }
+        }
+        let corridors: Vec<_> = (0..n).map(|i| grid.corridor(cells[i], dirs[i])).collect();
+        for z in 0..m {
+            // Every agent measures and solves.
+            let mut us = Vec::with_capacity(n);
+            for i in 0..n {
+                let nbr: Vec<[f64; 2]> =
+                    model.agents[i].neighbours.iter().map(|&j| xs[j]).collect();
+                let req = ControlRequest {
+                    agent: i,
+                    x: xs[i],
+                    cell: cells[i],
+                    dir: dirs[i],
+                    z,
+                    nbr_pos: &nbr,
+                };
+                match ctrl.first_input(&req) {
+                    Ok(u) if u[0].is_finite() && u[1].is_finite() => {
+                        let norm = (u[0] * u[0] + u[1] * u[1]).sqrt();
+                        let umax = model.agents[i].umax;
+                        update_max(
+                            &mut v.max_input_ratio,
+                            norm / umax,
+                            i,
+                            None,
+                            t0 + f64::from(z) * h,
+                        );
+                        if norm > umax * (1.0 + INPUT_REL_TOL) {
+                            v.failure = Some(failure(
+                                model,
+                                i,
+                                k,
+                                t0,
+                                cells[i],
+                                Some(dirs[i]),
+                                &cells,
+                                FailureKind::InputBound { norm, umax },
+                            ));
+                            break 'steps;
+                        }
+                        v.inputs[i].push(u);
+                        us.push(u);
+                    }
+                    Ok(_) => {
+                        v.failure = Some(failure(
+                            model,
+                            i,
+                            k,
+                            t0,
+                            cells[i],
+                            Some(dirs[i]),
+                            &cells,
+                            FailureKind::NonFinite,
+                        ));
+                        break 'steps;
+                    }
+                    Err(message) => {
+                        v.failure = Some(failure(
+                            model,
+                            i,
+                            k,
+                            t0,
+                            cells[i],
+                            Some(dirs[i]),
+                            &cells,
+                            FailureKind::Controller { message },
+                        ));
+                        break 'steps;
+                    }
+                }
+            }
+            for s in 0..subs {
+                rk4_team(model, f, &mut xs, &us, dt);
+                let t = t0 + f64::from(z) * h + f64::from(s + 1) * dt;
+                v.times.push(t);
+                for i in 0..n {
+                    v.trajectories[i].push(xs[i]);
+                    if !(xs[i][0].is_finite() && xs[i][1].is_finite()) {
+                        v.failure = Some(failure(
+                            model,
+                            i,
+                            k,
+                            t,
+                            cells[i],
+                            Some(dirs[i]),
+                            &cells,
+                            FailureKind::NonFinite,
+                        ));
+                        break 'steps;
+                    }
+                    let (margin, side) = corridors[i].margin(xs[i]);
+                    update_min(&mut v.min_corridor_margin, margin, i, t);
+                    if margin < -POS_TOL {
+                        v.failure = Some(failure(
+                            model,
+                            i,
+                            k,
+                            t,
+                            cells[i],
+                            Some(dirs[i]),
+                            &cells,
+                            FailureKind::Corridor { side, margin },
+                        ));
+                        break 'steps;
+                    }
+                    for &j in &model.agents[i].neighbours {
+                        if j <= i {
+                            continue;
+                        }
+                        let radius = model.agents[i].sensing.min(model.agents[j].sensing);
+                        let d = dist(xs[i], xs[j]);
+                        update_max(&mut v.max_connectivity_ratio, d / radius, i, Some(j), t);
+                        if d > radius + POS_TOL {
+                            v.failure = Some(failure(
+                                model,
+                                i,
+                                k,
+                                t,
+                                cells[i],
+                                Some(dirs[i]),
+                                &cells,
+                                FailureKind::Connectivity {
+                                    other: j,
+                                    distance: d,
+                                    radius,
+                                },
+                            ));
+                            break 'steps;
+                        }
+                    }
+                }
+            }
+        }
+        // At t_{k+1}: planned cell and terminal set.
+        let t1 = (k + 1) as f64 * step_t;
+        for i in 0..n {
+            let expected = runs[i].cell_at(k + 1);
+            let actual = grid.cell_of(xs[i]);
+            seen[i].push(actual);
+            let eps = model.agents[i].controller.terminal.value;
+            let d = dist(xs[i], grid.center(expected));
+            update_max(&mut v.max_terminal_ratio, d / eps, i, None, t1);
+            if actual != Some(expected) {
+                v.failure = Some(failure(
+                    model,
+                    i,
+                    k,
+                    t1,
+                    cells[i],
+                    Some(dirs[i]),
+                    &cells,
+                    FailureKind::WrongCell { expected, actual },
+                ));
+                break 'steps;
+            }
+            if d > eps + POS_TOL {
+                v.failure = Some(failure(
+                    model,
+                    i,
+                    k,
+                    t1,
+                    cells[i],
+                    Some(dirs[i]),
+                    &cells,
+                    FailureKind::Terminal { distance: d, eps },
+                ));
+                break 'steps;
+            }
+        }
+    }
+    if v.failure.is_some() {
+        return v;
+    }
+    // The timed word of each trajectory: prefix and first turn of the cycle, read off the
+    // simulated cells; the later turns must repeat the first.
+    for (i, run) in runs.iter().enumerate() {
+        let agent = &model.agents[i];
+        let c = run.cycle_len();
+        let len = run.cells.len();
+        let observed: Option<Vec<Hex>> = seen[i].iter().take(steps + 1).copied().collect();
+        let Some(observed) = observed else {
+            if agent.task.is_some() {
+                v.verdicts[i] = Some(false);
+            }
+            continue;
+        };
+        let periodic = (len..observed.len()).all(|k| observed[k] == observed[k - c]);
+        if !periodic || observed.len() < len {
+            // No lasso word can be read off: the task is not shown to hold.
+            if agent.task.is_some() {
+                v.verdicts[i] = Some(false);
+            }
+            continue;
+        }
+        let letters: Vec<BTreeSet<String>> = observed[..len]
+            .iter()
+            .map(|h| {
+                agent
+                    .props
+                    .iter()
+                    .filter(|p| p.cells.binary_search(h).is_ok())
+                    .map(|p| p.name.clone())
+                    .collect()
+            })
+            .collect();
+        let times: Vec<Q> = (0..len)
+            .map(|k| model.timing.step * Q::from_integer(k as i128))
+            .collect();
+        let word = LassoWord {
+            letters,
+            times,
+            loop_start: run.loop_start,
+            period: model.timing.step * Q::from_integer(c as i128),
+        };
+        if agent.task.is_some() {
+            v.verdicts[i] = Some(holds(i, &word));
+        }
+        v.words[i] = Some(word);
+    }
+    v
+}
+
+#[allow(clippy::too_many_arguments)]
+fn failure(
+    model: &Model,
+    agent: usize,
+    step: usize,
+    time: f64,
+    cell: Hex,
+    dir: Option<Dir>,
+    cells: &[Hex],
+    kind: FailureKind,
+) -> Failure {
+    Failure {
+        agent,
+        step,
+        time,
+        kind,
+        cell,
+        dir,
+        context: model.agents[agent]
+            .neighbours
+            .iter()
+            .map(|&j| cells[j])
+            .collect(),
+    }
+}
