@@ -36,7 +36,8 @@ impl LassoWord {
             && self.loop_start < n
             && self.times.windows(2).all(|w| w[0] < w[1])
             && self.times[0] >= Q::from_integer(0)
-            && self.period > self.times[n - 1].clone() - self.times[self.loop_start].clone()
+            && crate::rational::sub(&self.times[n - 1], &self.times[self.loop_start])
+                .is_some_and(|span| self.period > span)
     }
 
     /// Letter and time of position `i` (any `i`, unrolling the cycle).
