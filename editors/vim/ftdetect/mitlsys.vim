@@ -1,0 +1,2 @@
+" .mitlsys problem files (mitlc)
+au BufRead,BufNewFile *.mitlsys set filetype=mitlsys
