@@ -46,21 +46,21 @@ syn keyword mitlsysConstant     rh pi
 syn match   mitlsysState        "\<x\>"
 syn match   mitlsysInput        "\<u\>"
 syn match   mitlsysProduct      "\<x\>\ze\s*\[\|×"
-syn match   mitlsysComponent    "\%(\.\s*\)\@<=[xy]\>"
+syn match   mitlsysComponent    "\%(\.\s*\)\@40<=[xy]\>"
 
 " Declared names (a keyword is never one)
-syn match   mitlsysAgentName    "\%(\<agent\s\+\)\@<=\h\w*"
-syn match   mitlsysRegionName   "\%(\<region\s\+\)\@<=\h\w*"
-syn match   mitlsysLetName      "\%(\<let\s\+\)\@<=\h\w*"
-syn match   mitlsysLabelName    "\%(\<label\s\+\)\@<=\h\w*"
+syn match   mitlsysAgentName    "\%(\<agent\s\+\)\@40<=\h\w*"
+syn match   mitlsysRegionName   "\%(\<region\s\+\)\@40<=\h\w*"
+syn match   mitlsysLetName      "\%(\<let\s\+\)\@40<=\h\w*"
+syn match   mitlsysLabelName    "\%(\<label\s\+\)\@40<=\h\w*"
 
 " Intervals: `[` after a temporal operator, or `(` whose first top-level comma comes
 " before any `)` (otherwise it is a parenthesised formula). They end at `]` or `)`,
 " or before `;`, `{`, `}` when left open.
 syn cluster mitlsysBound        contains=mitlsysLineComment,mitlsysBlockComment,mitlsysNumber,mitlsysIdentifier,mitlsysFunction,mitlsysConstant,mitlsysInfinity,mitlsysArith,mitlsysIntervalParen,mitlsysRobustness,mitlsysBoolean,mitlsysShape,mitlsysSetting,mitlsysItem
 syn region  mitlsysInterval     matchgroup=mitlsysIntervalBracket
-      \ start="\%(\%(\<[FGXU]\|\<eventually\|\<always\|\<next\|\<until\|[◇□○]\)\s*\)\@<=\["
-      \ start="\%(\%(\<[FGXU]\|\<eventually\|\<always\|\<next\|\<until\|[◇□○]\)\s*\)\@<=(\%(\%([^(),;[\]&|!]\|([^()]*)\)*,\)\@="
+      \ start="\%(\%(\<[FGXU]\|\<eventually\|\<always\|\<next\|\<until\|[◇□○]\)\s*\)\@40<=\["
+      \ start="\%(\%(\<[FGXU]\|\<eventually\|\<always\|\<next\|\<until\|[◇□○]\)\s*\)\@40<=(\%(\%([^(),;[\]&|!]\|([^()]*)\)*,\)\@="
       \ end="[\])]" end="\ze[;{}]"
       \ contains=@mitlsysBound,mitlsysIntervalComma
 syn match   mitlsysIntervalComma ","   contained
