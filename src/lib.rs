@@ -11,6 +11,7 @@ pub mod rational;
 pub mod render;
 pub mod span;
 
+pub mod ast;
 pub mod check;
 pub mod syntax;
 

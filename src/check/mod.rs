@@ -1,7 +1,27 @@
-//! Checking: AST to the typed model (`crate::model::Model`), or diagnostics. (stub: front end)
+//! Checking: AST to the typed model (`crate::model::Model`), or diagnostics.
+//!
+//! Every semantic error of a file is reported in one run. Syntax errors stop the check after
+//! parsing (the parser itself reports one error per broken item), so that a missing `;` does
+//! not cascade into "unknown name" errors.
 
-use crate::diag::Diagnostic;
-use crate::model::Model;
+mod consts;
+mod dynamics;
+mod formula;
+mod items;
+pub mod names;
+mod regions;
+pub mod summary;
+
+use crate::ast::{self, File};
+use crate::diag::{self, Diagnostic};
+use crate::geometry::{Grid, Shape};
+use crate::mitl::formula::Formula;
+use crate::model::{Controller, Limits, Model, Setting, Timing, Workspace};
+use crate::span::Span;
+use consts::CVal;
+use std::collections::BTreeMap;
+
+pub use summary::Summary;
 
 /// The result of checking a source text: the model when there is no error, and every
 /// diagnostic (errors and warnings) in source order.
@@ -11,10 +31,270 @@ pub struct CheckOutput {
     pub diagnostics: Vec<Diagnostic>,
 }
 
-/// Parses and checks a `.mitlsys` source text.
-pub fn check(_src: &str) -> CheckOutput {
-    CheckOutput {
-        model: None,
-        diagnostics: vec![Diagnostic::error("E0001", "checker not built yet")],
+/// Stack size of the thread the checker runs on: deep (but bounded, see E0008) nesting must
+/// not overflow the caller's stack.
+const STACK: usize = 256 * 1024 * 1024;
+
+fn with_stack<T: Send>(f: impl Fn() -> T + Sync) -> T {
+    let joined = std::thread::scope(|s| {
+        std::thread::Builder::new()
+            .stack_size(STACK)
+            .spawn_scoped(s, &f)
+            .ok()
+            .map(|h| h.join())
+    });
+    match joined {
+        Some(Ok(v)) => v,
+        Some(Err(p)) => std::panic::resume_unwind(p),
+        // No thread available: run here, on the caller's stack.
+        None => f(),
     }
 }
+
+/// Parses and checks a `.mitlsys` source text.
+pub fn check(src: &str) -> CheckOutput {
+    with_stack(|| check_here(src))
+}
+
+fn check_here(src: &str) -> CheckOutput {
+    let (file, mut diags) = crate::syntax::parse(src);
+    if diag::has_errors(&diags) {
+        diag::sort(&mut diags);
+        return CheckOutput {
+            model: None,
+            diagnostics: diags,
+        };
+    }
+    let mut cx = Checker::new(&file, false);
+    let model = cx.run();
+    diags.extend(cx.diags);
+    diag::sort(&mut diags);
+    let model = if diag::has_errors(&diags) {
+        None
+    } else {
+        match model {
+            Some(m) => Some(m),
+            None => {
+                diags.push(
+                    Diagnostic::error("E0001", "internal error: no model and no error")
+                        .with_note("this is a bug in mitlc; please report it with the input"),
+                );
+                None
+            }
+        }
+    };
+    CheckOutput {
+        model,
+        diagnostics: diags,
+    }
+}
+
+/// Resolves and checks a standalone formula (from [`crate::syntax::parse_formula`]).
+pub fn lower_standalone_formula(f: &ast::Formula) -> Result<Formula, Vec<Diagnostic>> {
+    let file = File::default();
+    let mut cx = Checker::new(&file, true);
+    let out = cx.formula(f, &formula::Props::Any);
+    if diag::has_errors(&cx.diags) {
+        let mut d = cx.diags;
+        diag::sort(&mut d);
+        return Err(d);
+    }
+    match out {
+        Some(f) => Ok(f),
+        None => Err(vec![Diagnostic::error(
+            "E0001",
+            "internal error: formula rejected without a diagnostic",
+        )
+        .at(f.span, "here")]),
+    }
+}
+
+#[derive(Clone, Debug)]
+pub(crate) enum LetState {
+    Todo,
+    InProgress,
+    Done(CVal),
+    Failed,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) enum RegionState {
+    Todo,
+    InProgress,
+    Done(Shape),
+    Failed,
+}
+
+/// An agent's facts gathered in the first pass.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct AgentFacts {
+    pub start: Option<[f64; 2]>,
+    pub start_span: Span,
+    pub start_cell: Option<crate::geometry::Hex>,
+    pub sensing: Option<f64>,
+    pub sensing_span: Span,
+    pub umax: Option<f64>,
+    pub umax_span: Span,
+    pub props: Vec<crate::model::Proposition>,
+    pub neighbours: Vec<usize>,
+    pub dynamics: Option<crate::model::Dynamics>,
+    pub task: Option<crate::model::Task>,
+    pub controller: Option<Controller>,
+    pub has_task: bool,
+}
+
+pub(crate) struct Checker<'a> {
+    pub diags: Vec<Diagnostic>,
+    pub standalone: bool,
+    pub let_items: Vec<&'a ast::LetItem>,
+    pub let_index: BTreeMap<String, usize>,
+    pub let_state: Vec<LetState>,
+    pub let_used: Vec<bool>,
+    pub region_items: Vec<&'a ast::RegionItem>,
+    pub region_index: BTreeMap<String, usize>,
+    pub region_state: Vec<RegionState>,
+    pub region_used: Vec<bool>,
+    pub agent_items: Vec<&'a ast::AgentItem>,
+    pub agent_index: BTreeMap<String, usize>,
+    pub blocks: BTreeMap<ast::BlockKind, &'a ast::Block>,
+    pub hex_side_in_progress: bool,
+    pub rh: Option<f64>,
+    pub grid: Option<Grid>,
+    pub workspace: Option<Workspace>,
+    pub timing: Option<Timing>,
+    pub limits: Limits,
+    pub defaults: Option<Controller>,
+    pub facts: Vec<AgentFacts>,
+    pub agent_dyn: Vec<Option<(&'a ast::Expr, Span)>>,
+    pub agent_task: Vec<Option<(&'a ast::Formula, Span)>>,
+    pub hex_side: Option<(f64, Span)>,
+    pub prop_owner: BTreeMap<String, (usize, Span)>,
+    pub file: &'a File,
+}
+
+impl<'a> Checker<'a> {
+    fn new(file: &'a File, standalone: bool) -> Checker<'a> {
+        Checker {
+            diags: Vec::new(),
+            standalone,
+            let_items: Vec::new(),
+            let_index: BTreeMap::new(),
+            let_state: Vec::new(),
+            let_used: Vec::new(),
+            region_items: Vec::new(),
+            region_index: BTreeMap::new(),
+            region_state: Vec::new(),
+            region_used: Vec::new(),
+            agent_items: Vec::new(),
+            agent_index: BTreeMap::new(),
+            blocks: BTreeMap::new(),
+            hex_side_in_progress: false,
+            rh: None,
+            grid: None,
+            workspace: None,
+            timing: None,
+            limits: items::default_limits(),
+            defaults: None,
+            facts: Vec::new(),
+            agent_dyn: Vec::new(),
+            agent_task: Vec::new(),
+            hex_side: None,
+            prop_owner: BTreeMap::new(),
+            file,
+        }
+    }
+
+    pub fn err(&mut self, d: Diagnostic) {
+        self.diags.push(d);
+    }
+
+    fn run(&mut self) -> Option<Model> {
+        self.collect();
+        self.workspace_hex_side();
+        self.limits_block();
+        self.workspace_rest();
+        self.timing_block();
+        self.controller_defaults();
+        for i in 0..self.let_items.len() {
+            let span = self.let_items[i].name.span;
+            let used = self.let_used[i];
+            let _ = self.eval_let_by_index(i, span);
+            self.let_used[i] = used;
+        }
+        for i in 0..self.region_items.len() {
+            let used = self.region_used[i];
+            let _ = self.named_region(i, self.region_items[i].name.span);
+            self.region_used[i] = used;
+        }
+        self.agents_first_pass();
+        self.props_across_agents();
+        self.neighbours();
+        self.agents_second_pass();
+        self.warnings();
+        self.build_model()
+    }
+
+    fn eval_let_by_index(&mut self, i: usize, span: Span) -> Option<CVal> {
+        let name = self.let_items.get(i)?.name.name.clone();
+        if self.let_index.get(&name) == Some(&i) {
+            self.const_name(&name, span)
+        } else {
+            // A duplicate or reserved name: evaluate its body for errors only.
+            let item = self.let_items.get(i).copied()?;
+            self.eval_const(&item.value)
+        }
+    }
+
+    fn build_model(&mut self) -> Option<Model> {
+        if diag::has_errors(&self.diags) {
+            return None;
+        }
+        let grid = self.grid.clone()?;
+        let workspace = self.workspace.clone()?;
+        let timing = self.timing.clone()?;
+        let mut agents = Vec::new();
+        let facts = std::mem::take(&mut self.facts);
+        for (i, f) in facts.into_iter().enumerate() {
+            let item = self.agent_items.get(i)?;
+            agents.push(crate::model::Agent {
+                name: item.name.name.clone(),
+                name_span: item.name.span,
+                start: f.start?,
+                start_span: f.start_span,
+                start_cell: f.start_cell?,
+                sensing: f.sensing?,
+                sensing_span: f.sensing_span,
+                umax: f.umax?,
+                umax_span: f.umax_span,
+                props: f.props,
+                neighbours: f.neighbours,
+                dynamics: f.dynamics?,
+                task: f.task,
+                controller: f.controller?,
+            });
+        }
+        Some(Model {
+            workspace,
+            timing,
+            grid,
+            agents,
+            limits: self.limits.clone(),
+        })
+    }
+}
+
+/// A setting written at `span`.
+pub(crate) fn set<T>(value: T, span: Span) -> Setting<T> {
+    Setting {
+        value,
+        span: Some(span),
+    }
+}
+
+/// A built-in default.
+pub(crate) fn default<T>(value: T) -> Setting<T> {
+    Setting { value, span: None }
+}
+
+#[cfg(test)]
+mod tests;

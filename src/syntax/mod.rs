@@ -1,15 +1,101 @@
-//! Parsing: `.mitlsys` text to the AST (`crate::ast`), with byte spans. (stub: front end)
+//! Parsing: `.mitlsys` text to the AST (`crate::ast`), with byte spans.
+//!
+//! The grammar is `grammar/mitlsys.pest`. The file is parsed item by item, so that one run
+//! reports a syntax error in every item: after an error the parser skips to the next top-level
+//! keyword (`let`, `workspace`, `timing`, `controller`, `limits`, `region`, `agent`) outside any
+//! brace. Syntax errors are phrased in the language's words (see [`errors`]).
 
+pub mod errors;
+mod lex;
+mod tree;
+
+use crate::ast;
 use crate::diag::Diagnostic;
 use crate::mitl::formula::Formula;
-use crate::span::Span;
+use pest::Parser;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../grammar/mitlsys.pest"]
+pub(crate) struct MitlsysParser;
+
+/// Parses a whole `.mitlsys` text. The file holds every item that parsed; the diagnostics are
+/// the syntax errors (empty when the whole text parsed).
+pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
+    let mut file = ast::File::default();
+    let mut diags = Vec::new();
+    if let Err(d) = lex::prescan(src) {
+        diags.push(d);
+        return (file, diags);
+    }
+    let mut pos = 0usize;
+    while pos <= src.len() {
+        let Some(rest) = src.get(pos..) else { break };
+        match MitlsysParser::parse(Rule::file_item, rest) {
+            Ok(pairs) => {
+                let mut progressed = false;
+                let mut done = false;
+                for pair in pairs {
+                    match pair.as_rule() {
+                        Rule::EOI => done = true,
+                        _ => {
+                            let b = tree::Builder::new(pos);
+                            let end = pos + pair.as_span().end();
+                            if let Some(item) = b.item(pair) {
+                                file.items.push(item);
+                            }
+                            diags.extend(b.into_errors());
+                            if end > pos {
+                                pos = end;
+                                progressed = true;
+                            }
+                        }
+                    }
+                }
+                if done || !progressed {
+                    break;
+                }
+            }
+            Err(e) => {
+                let start = pos + lex::skip_trivia(rest);
+                let d = errors::syntax_error(src, pos, start, &e);
+                let err_pos = errors::error_pos(pos, &e);
+                diags.push(d);
+                match lex::resync(src, start, err_pos) {
+                    Some(next) if next > pos => pos = next,
+                    _ => break,
+                }
+            }
+        }
+    }
+    (file, diags)
+}
 
 /// Parses a standalone MITL formula (as given to `mitlc tba --formula`). Propositions are any
-/// identifiers; interval bounds are constant expressions.
+/// identifiers; interval bounds are constant expressions (numbers, `pi` and arithmetic).
 pub fn parse_formula(src: &str) -> Result<Formula, Vec<Diagnostic>> {
-    Err(vec![Diagnostic::error(
-        "E0001",
-        "formula parser not built yet",
-    )
-    .at(Span::new(0, src.len()), "here")])
+    let f = parse_formula_ast(src)?;
+    crate::check::lower_standalone_formula(&f)
 }
+
+/// Parses a standalone MITL formula to its syntax tree.
+pub fn parse_formula_ast(src: &str) -> Result<ast::Formula, Vec<Diagnostic>> {
+    lex::prescan(src).map_err(|d| vec![d])?;
+    match MitlsysParser::parse(Rule::formula_only, src) {
+        Ok(mut pairs) => {
+            let b = tree::Builder::new(0);
+            let f = pairs
+                .find(|p| p.as_rule() == Rule::formula)
+                .and_then(|p| b.formula(p));
+            let errs = b.into_errors();
+            match f {
+                Some(f) if errs.is_empty() => Ok(f),
+                _ if !errs.is_empty() => Err(errs),
+                _ => Err(vec![tree::internal(0, src.len())]),
+            }
+        }
+        Err(e) => Err(vec![errors::syntax_error(src, 0, 0, &e)]),
+    }
+}
+
+#[cfg(test)]
+mod tests;

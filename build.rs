@@ -1,0 +1,41 @@
+//! Embeds `docs/errors/*.md` into the binary for `mitlc explain`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn main() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs")
+        .join("errors");
+    println!("cargo:rerun-if-changed=docs/errors");
+    let mut entries: Vec<(String, String)> = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(&dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.extension().and_then(|x| x.to_str()) != Some("md") {
+                continue;
+            }
+            let Some(stem) = p.file_stem().and_then(|s| s.to_str()) else {
+                continue;
+            };
+            let code = stem.to_string();
+            let valid = code.len() == 5
+                && (code.starts_with('E') || code.starts_with('W'))
+                && code[1..].chars().all(|c| c.is_ascii_digit());
+            if valid {
+                entries.push((code, p.display().to_string()));
+            }
+        }
+    }
+    entries.sort();
+    let mut out = String::from(
+        "/// Every documented diagnostic code with its explanation, sorted by code.\n\
+         pub static ERROR_DOCS: &[(&str, &str)] = &[\n",
+    );
+    for (code, path) in &entries {
+        let _ = writeln!(out, "    ({code:?}, include_str!({path:?})),");
+    }
+    out.push_str("];\n");
+    let out_dir = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
+    std::fs::write(Path::new(&out_dir).join("error_docs.rs"), out).expect("write error_docs.rs");
+}
