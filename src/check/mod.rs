@@ -222,9 +222,7 @@ impl<'a> Checker<'a> {
             self.let_used[i] = used;
         }
         for i in 0..self.region_items.len() {
-            let used = self.region_used[i];
-            let _ = self.named_region(i, self.region_items[i].name.span);
-            self.region_used[i] = used;
+            let _ = self.region_body(i, self.region_items[i].name.span);
         }
         self.agents_first_pass();
         self.props_across_agents();

@@ -124,10 +124,15 @@ impl<'a> Checker<'a> {
 
     /// A named region's shape, evaluated once; cycles are E0111.
     pub fn named_region(&mut self, i: usize, use_span: Span) -> Option<Shape> {
-        let item = self.region_items.get(i).copied()?;
         if let Some(u) = self.region_used.get_mut(i) {
             *u = true;
         }
+        self.region_body(i, use_span)
+    }
+
+    /// A named region's shape without marking it used.
+    pub fn region_body(&mut self, i: usize, use_span: Span) -> Option<Shape> {
+        let item = self.region_items.get(i).copied()?;
         match self.region_state.get(i).cloned()? {
             RegionState::Done(s) => Some(s),
             RegionState::Failed => None,

@@ -318,7 +318,7 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
         if let Some(w) = lex::word_at(src, pos) {
             let mut d = Diagnostic::error("E0007", format!("unknown item `{w}`"))
                 .at(found_span, "not an item")
-                .with_note(format!("a file is a sequence of {ITEMS}"));
+                .with_note("a file is a sequence of items: `let`, `workspace`, `timing`, `controller`, `limits`, `region` and `agent`");
             let items = [
                 "let",
                 "workspace",
@@ -335,6 +335,9 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
         }
     }
 
+    if expected.contains(&Expect::Statement) {
+        expected.remove(&Expect::Key);
+    }
     // Drop operator alternatives when something structural is expected as well.
     let structural = expected
         .iter()
