@@ -14,7 +14,11 @@ fn specs_check_clean() {
             .expect("run mitlc");
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(0), "{}:\n{stderr}", path.display());
-        assert!(stderr.is_empty(), "{} has diagnostics:\n{stderr}", path.display());
+        assert!(
+            stderr.is_empty(),
+            "{} has diagnostics:\n{stderr}",
+            path.display()
+        );
         insta::assert_snapshot!(String::from_utf8_lossy(&out.stdout));
     });
 }
@@ -46,15 +50,27 @@ fn json_summary_matches_the_library() {
 #[test]
 fn exit_codes() {
     let bin = env!("CARGO_BIN_EXE_mitlc");
-    let missing = Command::new(bin).args(["check", "/nonexistent/x.mitlsys"]).output().expect("run");
+    let missing = Command::new(bin)
+        .args(["check", "/nonexistent/x.mitlsys"])
+        .output()
+        .expect("run");
     assert_eq!(missing.status.code(), Some(2));
     let usage = Command::new(bin).args(["check"]).output().expect("run");
     assert_eq!(usage.status.code(), Some(2));
-    let bad = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/ui/E0001_missing_semicolon.mitlsys");
+    let bad = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/ui/E0001_missing_semicolon.mitlsys"
+    );
     let good = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/paper_example.mitlsys");
-    let both = Command::new(bin).args(["check", good, bad]).output().expect("run");
+    let both = Command::new(bin)
+        .args(["check", good, bad])
+        .output()
+        .expect("run");
     assert_eq!(both.status.code(), Some(1));
-    let json = Command::new(bin).args(["check", "--format", "json", good, bad]).output().expect("run");
+    let json = Command::new(bin)
+        .args(["check", "--format", "json", good, bad])
+        .output()
+        .expect("run");
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("json");
     assert_eq!(v.as_array().map(|a| a.len()), Some(2));
     assert_eq!(v[1]["diagnostics"][0]["code"], "E0001");

@@ -37,7 +37,11 @@ fn every_ui_file_tests_a_different_code() {
     for e in std::fs::read_dir(dir).expect("tests/ui") {
         let name = e.expect("entry").file_name().to_string_lossy().to_string();
         if name.ends_with(".mitlsys") {
-            assert!(codes.insert(name[..5].to_string()), "two ui files for {}", &name[..5]);
+            assert!(
+                codes.insert(name[..5].to_string()),
+                "two ui files for {}",
+                &name[..5]
+            );
         }
     }
     assert!(codes.len() >= 45, "only {} codes covered", codes.len());

@@ -230,10 +230,19 @@ impl<'a> Checker<'a> {
                 None
             }
             LetState::Todo => {
+                if self.def_depth >= super::MAX_DEF_DEPTH {
+                    self.err(super::too_deep(item.name.span, use_span));
+                    if let Some(s) = self.let_state.get_mut(idx) {
+                        *s = LetState::Failed;
+                    }
+                    return None;
+                }
                 if let Some(s) = self.let_state.get_mut(idx) {
                     *s = LetState::InProgress;
                 }
+                self.def_depth += 1;
                 let v = self.eval_const(&item.value);
+                self.def_depth -= 1;
                 let new = match (v, self.let_state.get(idx)) {
                     (_, Some(LetState::Failed)) => LetState::Failed,
                     (Some(v), _) => LetState::Done(v),

@@ -62,6 +62,21 @@ fn terms<'e>(e: &'e Expr, plus: bool, out: &mut Vec<(bool, &'e Expr)>) {
     }
 }
 
+/// Deepest nesting of operators accepted in a dynamics expression (E0220): later stages walk
+/// the expression recursively.
+pub const MAX_DYN_DEPTH: usize = 200;
+
+fn depth(e: &Expr) -> usize {
+    1 + match &e.kind {
+        ExprKind::Num(_) | ExprKind::Name(_) => 0,
+        ExprKind::Call(_, args) | ExprKind::Tuple(args) => {
+            args.iter().map(depth).max().unwrap_or(0)
+        }
+        ExprKind::Neg(a) | ExprKind::Comp(a, _) => depth(a),
+        ExprKind::Bin(_, a, b) => depth(a).max(depth(b)),
+    }
+}
+
 fn is_u(e: &Expr) -> bool {
     matches!(&e.kind, ExprKind::Name(n) if n == "u")
 }
@@ -88,6 +103,16 @@ fn is_scalar_const(e: &Expr, cx: &Checker) -> bool {
 impl<'a> Checker<'a> {
     /// Checks `dynamics = e` of agent `i` and returns the drift `f`.
     pub fn dynamics(&mut self, i: usize, e: &Expr) -> Option<DynExpr> {
+        let d = depth(e);
+        if d > MAX_DYN_DEPTH {
+            self.err(
+                Diagnostic::error("E0220", "the dynamics expression is nested too deeply")
+                    .at(e.span, format!("{d} levels"))
+                    .with_note(format!("at most {MAX_DYN_DEPTH} levels of operators"))
+                    .with_help("name parts of it with `let`, or simplify it"),
+            );
+            return None;
+        }
         let mut us = Vec::new();
         inputs(e, &mut us);
         let mut ts = Vec::new();

@@ -1073,8 +1073,10 @@ impl<'a> Checker<'a> {
                 }
             }
         }
+        // Unused definitions are only worth a warning when everything was evaluated.
+        let clean = !crate::diag::has_errors(&self.diags);
         for (i, l) in self.let_items.iter().enumerate() {
-            if !self.let_used[i] && self.let_index.get(&l.name.name) == Some(&i) {
+            if clean && !self.let_used[i] && self.let_index.get(&l.name.name) == Some(&i) {
                 ws.push(
                     Diagnostic::warning(
                         "W0004",
@@ -1085,7 +1087,7 @@ impl<'a> Checker<'a> {
             }
         }
         for (i, r) in self.region_items.iter().enumerate() {
-            if !self.region_used[i] && self.region_index.get(&r.name.name) == Some(&i) {
+            if clean && !self.region_used[i] && self.region_index.get(&r.name.name) == Some(&i) {
                 ws.push(
                     Diagnostic::warning("W0005", format!("region `{}` is never used", r.name.name))
                         .at(r.name.span, "unused")

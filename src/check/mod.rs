@@ -35,7 +35,7 @@ pub struct CheckOutput {
 /// not overflow the caller's stack.
 const STACK: usize = 256 * 1024 * 1024;
 
-fn with_stack<T: Send>(f: impl Fn() -> T + Sync) -> T {
+pub(crate) fn with_stack<T: Send>(f: impl Fn() -> T + Sync) -> T {
     let joined = std::thread::scope(|s| {
         std::thread::Builder::new()
             .stack_size(STACK)
@@ -91,6 +91,10 @@ fn check_here(src: &str) -> CheckOutput {
 
 /// Resolves and checks a standalone formula (from [`crate::syntax::parse_formula`]).
 pub fn lower_standalone_formula(f: &ast::Formula) -> Result<Formula, Vec<Diagnostic>> {
+    with_stack(|| lower_standalone_here(f))
+}
+
+fn lower_standalone_here(f: &ast::Formula) -> Result<Formula, Vec<Diagnostic>> {
     let file = File::default();
     let mut cx = Checker::new(&file, true);
     let out = cx.formula(f, &formula::Props::Any);
@@ -107,6 +111,19 @@ pub fn lower_standalone_formula(f: &ast::Formula) -> Result<Formula, Vec<Diagnos
         )
         .at(f.span, "here")]),
     }
+}
+
+/// Deepest chain of `let` or `region` definitions that refer to each other (E0125).
+pub(crate) const MAX_DEF_DEPTH: usize = 256;
+
+pub(crate) fn too_deep(def: Span, use_span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "E0125",
+        format!("definitions refer to each other more than {MAX_DEF_DEPTH} deep"),
+    )
+    .at(use_span, "used here")
+    .with_label(def, "this definition is too deep in the chain")
+    .with_help("shorten the chain of `let` or `region` definitions")
 }
 
 #[derive(Clone, Debug)]
@@ -169,6 +186,8 @@ pub(crate) struct Checker<'a> {
     pub agent_task: Vec<Option<(&'a ast::Formula, Span)>>,
     pub hex_side: Option<(f64, Span)>,
     pub prop_owner: BTreeMap<String, (usize, Span)>,
+    /// Nesting of `let` and `region` definitions being evaluated (E0125).
+    pub def_depth: usize,
     pub file: &'a File,
 }
 
@@ -200,6 +219,7 @@ impl<'a> Checker<'a> {
             agent_task: Vec::new(),
             hex_side: None,
             prop_owner: BTreeMap::new(),
+            def_depth: 0,
             file,
         }
     }

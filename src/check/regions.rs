@@ -149,8 +149,15 @@ impl<'a> Checker<'a> {
                 None
             }
             RegionState::Todo => {
+                if self.def_depth >= super::MAX_DEF_DEPTH {
+                    self.err(super::too_deep(item.name.span, use_span));
+                    self.region_state[i] = RegionState::Failed;
+                    return None;
+                }
                 self.region_state[i] = RegionState::InProgress;
+                self.def_depth += 1;
                 let s = self.shape(&item.region);
+                self.def_depth -= 1;
                 let failed = matches!(self.region_state[i], RegionState::Failed);
                 match s {
                     Some(s) if !failed => {

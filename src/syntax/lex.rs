@@ -8,6 +8,10 @@ use crate::span::Span;
 /// no stage recurses without bound.
 pub const MAX_DEPTH: usize = 64;
 
+/// Most operators in one statement (between `;`, `{` and `}`); more is rejected (E0009) so
+/// that no stage recurses without bound.
+pub const MAX_OPERATORS: usize = 4000;
+
 /// Item keywords at which the parser resynchronizes.
 const ITEM_KEYWORDS: [&str; 7] = [
     "let",
@@ -24,8 +28,17 @@ pub fn prescan(src: &str) -> Result<(), Diagnostic> {
     let b = src.as_bytes();
     let mut i = 0;
     let mut depth = 0usize;
-    let mut opened: Vec<usize> = Vec::new();
+    let mut ops = 0usize;
+    let mut stmt_start = 0usize;
     while i < b.len() {
+        if ops > MAX_OPERATORS {
+            return Err(Diagnostic::error(
+                "E0009",
+                format!("more than {MAX_OPERATORS} operators in one statement"),
+            )
+            .at(Span::new(stmt_start, i), "this statement is too long")
+            .with_help("split it with `let` constants or named regions, or simplify it"));
+        }
         match b[i] {
             b'/' if b.get(i + 1) == Some(&b'/') => {
                 while i < b.len() && b[i] != b'\n' {
@@ -46,9 +59,32 @@ pub fn prescan(src: &str) -> Result<(), Diagnostic> {
                     }
                 }
             }
-            b'(' | b'[' | b'{' => {
+            b';' | b'{' | b'}' => {
+                ops = 0;
+                stmt_start = i + 1;
+                if b[i] == b'{' {
+                    depth += 1;
+                } else if b[i] == b'}' {
+                    depth = depth.saturating_sub(1);
+                }
+            }
+            b'!' | b'-' | b'+' | b'*' | b'/' | b'^' | b'&' | b'|' => ops += 1,
+            0xE2 | 0xC2 => ops += 1, // ¬ ◇ □ ○ → ∧ ∨ · (multi-byte operators)
+            b'F' | b'G' | b'X' | b'U' | b'e' | b'a' | b'n'
+                if i == 0 || !is_ident_byte(b[i - 1]) =>
+            {
+                let w = word_at(src, i).unwrap_or("");
+                if matches!(
+                    w,
+                    "F" | "G" | "X" | "U" | "eventually" | "always" | "next" | "until"
+                ) {
+                    ops += 1;
+                }
+                i += w.len().max(1);
+                continue;
+            }
+            b'(' | b'[' => {
                 depth += 1;
-                opened.push(i);
                 if depth > MAX_DEPTH {
                     return Err(Diagnostic::error(
                         "E0008",
@@ -58,10 +94,7 @@ pub fn prescan(src: &str) -> Result<(), Diagnostic> {
                     .with_help("split the expression with `let` constants or simplify it"));
                 }
             }
-            b')' | b']' | b'}' => {
-                depth = depth.saturating_sub(1);
-                opened.pop();
-            }
+            b')' | b']' => depth = depth.saturating_sub(1),
             _ => {}
         }
         i += 1;

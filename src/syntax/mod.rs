@@ -73,8 +73,10 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
 /// Parses a standalone MITL formula (as given to `mitlc tba --formula`). Propositions are any
 /// identifiers; interval bounds are constant expressions (numbers, `pi` and arithmetic).
 pub fn parse_formula(src: &str) -> Result<Formula, Vec<Diagnostic>> {
-    let f = parse_formula_ast(src)?;
-    crate::check::lower_standalone_formula(&f)
+    crate::check::with_stack(|| {
+        let f = parse_formula_ast(src)?;
+        crate::check::lower_standalone_formula(&f)
+    })
 }
 
 /// Parses a standalone MITL formula to its syntax tree.
