@@ -346,7 +346,7 @@ impl<'a> Checker<'a> {
             self.err(wrong_value(
                 "bounds",
                 e.value.span(),
-                "not a box",
+                "a single value",
                 "`[XMIN, XMAX] x [YMIN, YMAX]`",
             ));
             return;

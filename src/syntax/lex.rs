@@ -32,11 +32,19 @@ pub fn prescan(src: &str) -> Result<(), Diagnostic> {
     let mut stmt_start = 0usize;
     while i < b.len() {
         if ops > MAX_OPERATORS {
+            let stmt_start = stmt_start + src.get(stmt_start..).map(skip_trivia).unwrap_or(0);
             return Err(Diagnostic::error(
                 "E0009",
                 format!("more than {MAX_OPERATORS} operators in one statement"),
             )
-            .at(Span::new(stmt_start, i), "this statement is too long")
+            .at(
+                Span::new(i.saturating_sub(1), i),
+                format!("operator number {}", MAX_OPERATORS + 1),
+            )
+            .with_label(
+                Span::new(stmt_start, (stmt_start + 1).min(i)),
+                "in the statement that starts here",
+            )
             .with_help("split it with `let` constants or named regions, or simplify it"));
         }
         match b[i] {
