@@ -8,3 +8,21 @@ pub trait Coupling: Send + Sync {
     /// `∂f/∂x` as rows: `jac[r][c] = ∂f_r/∂x_c`.
     fn jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [[f64; 2]; 2];
 }
+
+pub mod affine;
+pub mod build;
+pub mod bounds;
+pub mod integrate;
+pub mod interval;
+pub mod num;
+pub mod tape;
+
+pub use affine::{affine_form, is_affine, AffineForm};
+pub use bounds::{
+    bounds, bounds_with, local_domains, rho, rho_connectivity, Bounds, BoundsError,
+    BoundsOptions, Boxd,
+};
+pub use integrate::{rk4_single, rk4_single_const, rk4_team};
+pub use interval::Interval;
+pub use num::Dual;
+pub use tape::{all_finite, jac_finite, CompileError, Compiled, IntervalJacobians, Trouble};

@@ -1,0 +1,602 @@
+//! The compiled form of a coupling term: a flat tape of instructions over registers.
+//!
+//! Register `k` holds the result of instruction `k` (static single assignment, so the tape is
+//! also the register file's layout). Every register has two lanes; a scalar register keeps its
+//! value in both lanes, so that a componentwise operation reads lane `c` of each operand
+//! whatever the operand's type (this is how scalars broadcast in `*` and `/`). Identical
+//! subexpressions are compiled once (hash-consing), and evaluation allocates nothing for tapes
+//! of at most [`STACK_REGS`] instructions.
+//!
+//! The same tape is run over `f64` (values), [`Dual`]`<f64>` (forward-mode Jacobians: one pass
+//! per 2-vector input, seeding its two components), [`Interval`] (sound value enclosures) and
+//! `Dual<Interval>` (sound Jacobian enclosures).
+
+use super::interval::Interval;
+use super::num::{Dual, Num};
+use super::Coupling;
+use crate::model::{DynExpr, DynKind, Func, Ty};
+use crate::span::Span;
+use std::collections::HashMap;
+
+/// Tapes up to this many instructions are evaluated with registers on the stack.
+pub const STACK_REGS: usize = 64;
+
+/// Deepest expression nesting [`Compiled::try_new`] accepts.
+pub const MAX_DEPTH: usize = 2000;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Op {
+    /// The bits of an `f64` constant (bits, so that the op can be hashed for sharing).
+    Const(u64),
+    SelfPos,
+    Nbr(u32),
+    Vec(u32, u32),
+    Comp(u32, u8),
+    Neg(u32),
+    Add(u32, u32),
+    Sub(u32, u32),
+    Mul(u32, u32),
+    Div(u32, u32),
+    Powi(u32, i32),
+    /// A function by its index in [`FUNCS`] (`Func` is not `Hash`).
+    Func(u8, u32),
+    Norm(u32),
+    Dot(u32, u32),
+}
+
+const FUNCS: [Func; 8] = [
+    Func::Sin,
+    Func::Cos,
+    Func::Tan,
+    Func::Exp,
+    Func::Log,
+    Func::Sqrt,
+    Func::Tanh,
+    Func::Abs,
+];
+
+fn func_code(f: Func) -> u8 {
+    FUNCS.iter().position(|g| *g == f).unwrap_or(0) as u8
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Instr {
+    op: Op,
+    /// Output is a 2-vector (else a scalar, broadcast in both lanes).
+    vec: bool,
+}
+
+/// Why an expression could not be compiled (never for a checked model).
+#[derive(Clone, Debug, PartialEq)]
+pub enum CompileError {
+    /// A `Neighbour(slot)` with `slot ≥ n_neighbours`.
+    NeighbourSlot { slot: usize, n_neighbours: usize, span: Span },
+    /// Operand types violate the typing rules of [`DynExpr`].
+    Type { span: Span, message: String },
+    /// The whole expression is a scalar; a coupling term is a 2-vector.
+    NotVector { span: Span },
+    /// Nesting deeper than [`MAX_DEPTH`].
+    TooDeep { span: Span },
+}
+
+impl std::fmt::Display for CompileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CompileError::NeighbourSlot {
+                slot, n_neighbours, ..
+            } => write!(
+                f,
+                "neighbour slot {slot} used, but the agent has {n_neighbours} neighbours"
+            ),
+            CompileError::Type { message, .. } => write!(f, "ill-typed dynamics: {message}"),
+            CompileError::NotVector { .. } => write!(f, "the coupling term is a scalar"),
+            CompileError::TooDeep { .. } => {
+                write!(f, "dynamics expression nested deeper than {MAX_DEPTH}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for CompileError {}
+
+/// A coupling term `f(x, x̄)` compiled to a tape. Cheap to clone, `Send + Sync`.
+#[derive(Clone, Debug)]
+pub struct Compiled {
+    code: Vec<Instr>,
+    spans: Vec<Span>,
+    n_neighbours: usize,
+    /// Set when compilation failed ([`Compiled::new`] on an unchecked expression): every
+    /// evaluation returns NaN.
+    error: Option<CompileError>,
+}
+
+/// Interval enclosures of `f` and its Jacobians over a box.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IntervalJacobians {
+    pub f: [Interval; 2],
+    /// `jx[r][c] ⊇ {∂f_r/∂x_c}`.
+    pub jx: [[Interval; 2]; 2],
+    /// `jn[k][r][c] ⊇ {∂f_r/∂(x_k)_c}` for neighbour slot `k`.
+    pub jn: Vec<[[Interval; 2]; 2]>,
+}
+
+/// Where an interval evaluation went wrong, for diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Trouble {
+    /// The instruction is undefined somewhere on the box (log/sqrt of negatives, division by
+    /// a range containing 0, a pole of tan).
+    Domain(Span),
+    /// The instruction's value is unbounded on the box.
+    Unbounded(Span),
+    /// The instruction's derivative is unbounded or undefined on the box (e.g. `sqrt` at 0).
+    Slope(Span),
+}
+
+struct Builder<'a> {
+    code: Vec<Instr>,
+    spans: Vec<Span>,
+    shared: HashMap<Instr, u32>,
+    n: usize,
+    _expr: std::marker::PhantomData<&'a DynExpr>,
+}
+
+impl Builder<'_> {
+    fn push(&mut self, op: Op, vec: bool, span: Span) -> u32 {
+        let ins = Instr { op, vec };
+        if let Some(&r) = self.shared.get(&ins) {
+            return r;
+        }
+        let r = self.code.len() as u32;
+        self.code.push(ins);
+        self.spans.push(span);
+        self.shared.insert(ins, r);
+        r
+    }
+
+    fn is_vec(&self, r: u32) -> bool {
+        self.code.get(r as usize).is_some_and(|i| i.vec)
+    }
+
+    fn compile(&mut self, e: &DynExpr, depth: usize) -> Result<u32, CompileError> {
+        if depth > MAX_DEPTH {
+            return Err(CompileError::TooDeep { span: e.span });
+        }
+        let d = depth + 1;
+        let ty_err = |m: &str| CompileError::Type {
+            span: e.span,
+            message: m.to_string(),
+        };
+        let (op, vec) = match &e.kind {
+            DynKind::Const(c) => (Op::Const(c.to_bits()), false),
+            DynKind::SelfPos => (Op::SelfPos, true),
+            DynKind::Neighbour(k) => {
+                if *k >= self.n {
+                    return Err(CompileError::NeighbourSlot {
+                        slot: *k,
+                        n_neighbours: self.n,
+                        span: e.span,
+                    });
+                }
+                (Op::Nbr(*k as u32), true)
+            }
+            DynKind::Vec(a, b) => {
+                let (ra, rb) = (self.compile(a, d)?, self.compile(b, d)?);
+                if self.is_vec(ra) || self.is_vec(rb) {
+                    return Err(ty_err("a vector literal needs two scalars"));
+                }
+                (Op::Vec(ra, rb), true)
+            }
+            DynKind::Comp(a, c) => {
+                let ra = self.compile(a, d)?;
+                if !self.is_vec(ra) || *c > 1 {
+                    return Err(ty_err("a component of a non-vector"));
+                }
+                (Op::Comp(ra, *c), false)
+            }
+            DynKind::Neg(a) => {
+                let ra = self.compile(a, d)?;
+                (Op::Neg(ra), self.is_vec(ra))
+            }
+            DynKind::Add(a, b) | DynKind::Sub(a, b) => {
+                let (ra, rb) = (self.compile(a, d)?, self.compile(b, d)?);
+                if self.is_vec(ra) != self.is_vec(rb) {
+                    return Err(ty_err("`+`/`-` of a scalar and a vector"));
+                }
+                let op = if matches!(e.kind, DynKind::Add(..)) {
+                    Op::Add(ra, rb)
+                } else {
+                    Op::Sub(ra, rb)
+                };
+                (op, self.is_vec(ra))
+            }
+            DynKind::Mul(a, b) => {
+                let (ra, rb) = (self.compile(a, d)?, self.compile(b, d)?);
+                (Op::Mul(ra, rb), self.is_vec(ra) || self.is_vec(rb))
+            }
+            DynKind::Div(a, b) => {
+                let (ra, rb) = (self.compile(a, d)?, self.compile(b, d)?);
+                if !self.is_vec(ra) && self.is_vec(rb) {
+                    return Err(ty_err("scalar / vector"));
+                }
+                (Op::Div(ra, rb), self.is_vec(ra))
+            }
+            DynKind::Pow(a, n) => {
+                let ra = self.compile(a, d)?;
+                (Op::Powi(ra, *n), self.is_vec(ra))
+            }
+            DynKind::Func(f, a) => {
+                let ra = self.compile(a, d)?;
+                (Op::Func(func_code(*f), ra), self.is_vec(ra))
+            }
+            DynKind::Norm(a) => {
+                let ra = self.compile(a, d)?;
+                if !self.is_vec(ra) {
+                    return Err(ty_err("norm of a scalar"));
+                }
+                (Op::Norm(ra), false)
+            }
+            DynKind::Dot(a, b) => {
+                let (ra, rb) = (self.compile(a, d)?, self.compile(b, d)?);
+                if !self.is_vec(ra) || !self.is_vec(rb) {
+                    return Err(ty_err("dot of a scalar"));
+                }
+                (Op::Dot(ra, rb), false)
+            }
+        };
+        let want_vec = e.ty == Ty::Vec2;
+        if want_vec != vec {
+            return Err(ty_err("the node's recorded type does not match its operands"));
+        }
+        Ok(self.push(op, vec, e.span))
+    }
+}
+
+/// Runs the tape over number type `T`. `input(0)` is `x`, `input(k + 1)` neighbour slot `k`.
+/// `regs.len() ≥ code.len()`; returns the output register.
+#[inline]
+fn run<T: Num>(code: &[Instr], regs: &mut [[T; 2]], input: impl Fn(usize) -> [T; 2]) -> [T; 2] {
+    let nan = T::cst(f64::NAN);
+    let mut last = [nan, nan];
+    for (i, ins) in code.iter().enumerate() {
+        // Operands always precede their use (SSA), so `get` never misses on a built tape.
+        let g = |r: u32| -> [T; 2] { regs.get(r as usize).copied().unwrap_or([nan, nan]) };
+        let v = ins.vec;
+        let out: [T; 2] = match ins.op {
+            Op::Const(b) => {
+                let c = T::cst(f64::from_bits(b));
+                [c, c]
+            }
+            Op::SelfPos => input(0),
+            Op::Nbr(k) => input(k as usize + 1),
+            Op::Vec(a, b) => [g(a)[0], g(b)[0]],
+            Op::Comp(a, c) => {
+                let v = g(a)[usize::from(c & 1)];
+                [v, v]
+            }
+            Op::Neg(a) => {
+                let a = g(a);
+                lanes(v, |c| a[c].neg())
+            }
+            Op::Add(a, b) => {
+                let (a, b) = (g(a), g(b));
+                lanes(v, |c| a[c].add(b[c]))
+            }
+            Op::Sub(a, b) => {
+                let (a, b) = (g(a), g(b));
+                lanes(v, |c| a[c].sub(b[c]))
+            }
+            Op::Mul(a, b) => {
+                let (a, b) = (g(a), g(b));
+                lanes(v, |c| a[c].mul(b[c]))
+            }
+            Op::Div(a, b) => {
+                let (a, b) = (g(a), g(b));
+                lanes(v, |c| a[c].div(b[c]))
+            }
+            Op::Powi(a, n) => {
+                let a = g(a);
+                lanes(v, |c| if n == 2 { a[c].sqr() } else { a[c].powi(n) })
+            }
+            Op::Func(f, a) => {
+                let a = g(a);
+                let f = FUNCS[usize::from(f) & 7];
+                lanes(v, |c| a[c].func(f))
+            }
+            Op::Norm(a) => {
+                let a = g(a);
+                let n = T::norm(a[0], a[1]);
+                [n, n]
+            }
+            Op::Dot(a, b) => {
+                let (a, b) = (g(a), g(b));
+                let s = a[0].mul(b[0]).add(a[1].mul(b[1]));
+                [s, s]
+            }
+        };
+        if let Some(slot) = regs.get_mut(i) {
+            *slot = out;
+        }
+        last = out;
+    }
+    last
+}
+
+/// Lane 0 always; lane 1 computed for a vector, copied for a scalar.
+#[inline(always)]
+fn lanes<T: Copy>(vec: bool, f: impl Fn(usize) -> T) -> [T; 2] {
+    let l0 = f(0);
+    if vec {
+        [l0, f(1)]
+    } else {
+        [l0, l0]
+    }
+}
+
+/// Runs with a register file on the stack when the tape is short.
+#[inline]
+fn with_regs<T: Num, R>(n: usize, f: impl FnOnce(&mut [[T; 2]]) -> R) -> R {
+    let z = T::cst(0.0);
+    if n <= STACK_REGS {
+        let mut buf = [[z, z]; STACK_REGS];
+        f(&mut buf[..n])
+    } else {
+        let mut v = vec![[z, z]; n];
+        f(&mut v)
+    }
+}
+
+/// Dual inputs seeded along the components of input `seed`.
+#[inline]
+fn seeded<V: Num>(p: [V; 2], here: bool) -> [Dual<V>; 2] {
+    if here {
+        [Dual::seeded(p[0], 0), Dual::seeded(p[1], 1)]
+    } else {
+        [Dual::constant(p[0]), Dual::constant(p[1])]
+    }
+}
+
+#[inline]
+fn jac_of<V: Copy>(out: [Dual<V>; 2]) -> [[V; 2]; 2] {
+    [out[0].d, out[1].d]
+}
+
+impl Compiled {
+    /// Compiles `expr` for an agent with `n_neighbours` neighbour slots.
+    ///
+    /// The expression is expected to be checked (see [`DynExpr`]); one that is not compiles
+    /// to a tape whose every evaluation is NaN, and [`Compiled::error`] says why. Use
+    /// [`Compiled::try_new`] to get the error instead.
+    pub fn new(expr: &DynExpr, n_neighbours: usize) -> Compiled {
+        match Compiled::try_new(expr, n_neighbours) {
+            Ok(c) => c,
+            Err(e) => Compiled {
+                code: Vec::new(),
+                spans: Vec::new(),
+                n_neighbours,
+                error: Some(e),
+            },
+        }
+    }
+
+    pub fn try_new(expr: &DynExpr, n_neighbours: usize) -> Result<Compiled, CompileError> {
+        let mut b = Builder {
+            code: Vec::new(),
+            spans: Vec::new(),
+            shared: HashMap::new(),
+            n: n_neighbours,
+            _expr: std::marker::PhantomData,
+        };
+        let out = b.compile(expr, 0)?;
+        if !b.is_vec(out) {
+            return Err(CompileError::NotVector { span: expr.span });
+        }
+        // The output is the last instruction unless it was shared with an earlier one; then
+        // append a copy so that `run`'s last value is the output.
+        if out as usize + 1 != b.code.len() {
+            let zero = b.push(Op::Const(0f64.to_bits()), false, expr.span);
+            b.code.push(Instr {
+                op: Op::Add(out, zero),
+                vec: true,
+            });
+            b.spans.push(expr.span);
+        }
+        Ok(Compiled {
+            code: b.code,
+            spans: b.spans,
+            n_neighbours,
+            error: None,
+        })
+    }
+
+    /// Why compilation failed, for a tape built by [`Compiled::new`] from an unchecked
+    /// expression.
+    pub fn error(&self) -> Option<&CompileError> {
+        self.error.as_ref()
+    }
+
+    pub fn n_neighbours(&self) -> usize {
+        self.n_neighbours
+    }
+
+    /// Number of instructions.
+    pub fn len(&self) -> usize {
+        self.code.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.code.is_empty()
+    }
+
+    /// `f(x, x̄)`. Non-finite components signal a domain problem (log of a negative, division
+    /// by zero, ...) or a missing neighbour (`nbrs` shorter than the slots used); check with
+    /// `is_finite`. Never panics.
+    pub fn eval(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [f64; 2] {
+        if self.error.is_some() {
+            return [f64::NAN; 2];
+        }
+        with_regs::<f64, _>(self.code.len(), |regs| {
+            run(&self.code, regs, |k| {
+                if k == 0 {
+                    x
+                } else {
+                    nbrs.get(k - 1).copied().unwrap_or([f64::NAN; 2])
+                }
+            })
+        })
+    }
+
+    /// One forward-mode pass seeding input `seed` (0 = x, k + 1 = neighbour slot k).
+    fn dual_pass(&self, seed: usize, x: [f64; 2], nbrs: &[[f64; 2]]) -> [Dual<f64>; 2] {
+        if self.error.is_some() {
+            let n = Dual::constant(f64::NAN);
+            let n = Dual { v: n.v, d: [n.v; 2] };
+            return [n, n];
+        }
+        with_regs::<Dual<f64>, _>(self.code.len(), |regs| {
+            run(&self.code, regs, |k| {
+                let p = if k == 0 {
+                    x
+                } else {
+                    nbrs.get(k - 1).copied().unwrap_or([f64::NAN; 2])
+                };
+                seeded(p, k == seed)
+            })
+        })
+    }
+
+    /// `∂f/∂x` as rows (`jac[r][c] = ∂f_r/∂x_c`), by forward-mode AD. Where `f` is not
+    /// differentiable the result may be non-finite (`sqrt` at 0, `log` at 0), except at the
+    /// kinks of `abs` and `norm`, where the slope 0 (an element of the Clarke gradient) is used.
+    pub fn jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [[f64; 2]; 2] {
+        jac_of(self.dual_pass(0, x, nbrs))
+    }
+
+    /// `∂f/∂x_k` for each neighbour slot `k`, as rows.
+    pub fn jacobian_nbr(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> Vec<[[f64; 2]; 2]> {
+        (0..self.n_neighbours)
+            .map(|k| jac_of(self.dual_pass(k + 1, x, nbrs)))
+            .collect()
+    }
+
+    /// `(f, ∂f/∂x, [∂f/∂x_k])` in `1 + N` forward passes.
+    #[allow(clippy::type_complexity)]
+    pub fn eval_with_jacobians(
+        &self,
+        x: [f64; 2],
+        nbrs: &[[f64; 2]],
+    ) -> ([f64; 2], [[f64; 2]; 2], Vec<[[f64; 2]; 2]>) {
+        let p0 = self.dual_pass(0, x, nbrs);
+        let f = [p0[0].v, p0[1].v];
+        (f, jac_of(p0), self.jacobian_nbr(x, nbrs))
+    }
+
+    /// A sound enclosure of `f` over the box `x × nbrs` (outward rounding).
+    pub fn eval_interval(&self, x: [Interval; 2], nbrs: &[[Interval; 2]]) -> [Interval; 2] {
+        if self.error.is_some() {
+            return [Interval::ENTIRE.div(Interval::point(0.0)); 2];
+        }
+        with_regs::<Interval, _>(self.code.len(), |regs| {
+            run(&self.code, regs, |k| interval_input(k, x, nbrs))
+        })
+    }
+
+    /// Sound enclosures of `f` and of its Jacobians over the box `x × nbrs`, by forward-mode
+    /// AD over intervals (`1 + N` passes).
+    pub fn jacobians_interval(
+        &self,
+        x: [Interval; 2],
+        nbrs: &[[Interval; 2]],
+    ) -> IntervalJacobians {
+        let pass = |seed: usize| -> [Dual<Interval>; 2] {
+            if self.error.is_some() {
+                let e = Interval::ENTIRE.div(Interval::point(0.0));
+                let d = Dual { v: e, d: [e, e] };
+                return [d, d];
+            }
+            with_regs::<Dual<Interval>, _>(self.code.len(), |regs| {
+                run(&self.code, regs, |k| {
+                    seeded(interval_input(k, x, nbrs), k == seed)
+                })
+            })
+        };
+        let p0 = pass(0);
+        IntervalJacobians {
+            f: [p0[0].v, p0[1].v],
+            jx: jac_of(p0),
+            jn: (0..self.n_neighbours).map(|k| jac_of(pass(k + 1))).collect(),
+        }
+    }
+
+    /// The first instruction (in evaluation order) whose interval value or derivative goes
+    /// wrong on the box, with its span; `None` when all are bounded and defined.
+    pub fn trouble(&self, x: [Interval; 2], nbrs: &[[Interval; 2]]) -> Option<Trouble> {
+        if let Some(e) = &self.error {
+            let span = match e {
+                CompileError::NeighbourSlot { span, .. }
+                | CompileError::Type { span, .. }
+                | CompileError::NotVector { span }
+                | CompileError::TooDeep { span } => *span,
+            };
+            return Some(Trouble::Domain(span));
+        }
+        let n = self.code.len();
+        let mut first: Option<(usize, Trouble)> = None;
+        for seed in 0..=self.n_neighbours {
+            let z = Dual::constant(Interval::point(0.0));
+            let mut regs = vec![[z, z]; n];
+            run(&self.code, &mut regs, |k| {
+                seeded(interval_input(k, x, nbrs), k == seed)
+            });
+            for (i, (r, ins)) in regs.iter().zip(&self.code).enumerate() {
+                if first.is_some_and(|(j, _)| j <= i) {
+                    break;
+                }
+                let lanes = if ins.vec { &r[..] } else { &r[..1] };
+                let span = self.spans.get(i).copied().unwrap_or_default();
+                let t = if lanes.iter().any(|l| l.v.domain_error) {
+                    Some(Trouble::Domain(span))
+                } else if lanes.iter().any(|l| !l.v.is_bounded()) {
+                    Some(Trouble::Unbounded(span))
+                } else if lanes.iter().any(|l| l.d.iter().any(|d| !d.is_bounded())) {
+                    Some(Trouble::Slope(span))
+                } else {
+                    None
+                };
+                if let Some(t) = t {
+                    first = Some((i, t));
+                    break;
+                }
+            }
+        }
+        first.map(|(_, t)| t)
+    }
+}
+
+fn interval_input(k: usize, x: [Interval; 2], nbrs: &[[Interval; 2]]) -> [Interval; 2] {
+    if k == 0 {
+        x
+    } else {
+        let bad = Interval::ENTIRE.div(Interval::point(0.0));
+        nbrs.get(k - 1).copied().unwrap_or([bad, bad])
+    }
+}
+
+impl Coupling for Compiled {
+    fn eval(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [f64; 2] {
+        Compiled::eval(self, x, nbrs)
+    }
+
+    fn jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [[f64; 2]; 2] {
+        Compiled::jacobian_x(self, x, nbrs)
+    }
+}
+
+/// All components finite (a convenience for callers of [`Compiled::eval`] and the Jacobians).
+pub fn all_finite<const N: usize>(v: [f64; N]) -> bool {
+    v.iter().all(|c| c.is_finite())
+}
+
+/// All entries finite.
+pub fn jac_finite(j: &[[f64; 2]; 2]) -> bool {
+    j.iter().flatten().all(|c| c.is_finite())
+}
