@@ -84,7 +84,7 @@ fn family() -> Vec<(&'static str, DynExpr, usize, [f64; 2])> {
 fn fd_jac(c: &Compiled, x: [f64; 2], nbrs: &[[f64; 2]], input: usize) -> [[f64; 2]; 2] {
     let mut j = [[0.0; 2]; 2];
     for col in 0..2 {
-        let mut h_at = |s: f64| {
+        let h_at = |s: f64| {
             let (mut xx, mut nn) = (x, nbrs.to_vec());
             let v = if input == 0 {
                 &mut xx[col]

@@ -3,7 +3,10 @@
 //! An [`Interval`] `[lo, hi]` encloses a set of reals. Every operation returns an interval that
 //! contains the image of its operands' intervals:
 //! - `+ − ×` and `/` and `sqrt` are correctly rounded in IEEE 754 (error ≤ ½ ulp), so moving each
-//!   bound one ulp outward (`f64::next_down` / `f64::next_up`) is enough;
+//!   bound one ulp outward (`f64::next_down` / `f64::next_up`) is enough; the sign of the exact
+//!   rounding error (TwoSum for `±`, an FMA residual for `× / sqrt`) says which way the exact
+//!   value lies, so a bound moves only when it is inexact and only on its outer side (exact
+//!   results such as `2·3` or `1·x` stay points);
 //! - the transcendental functions (`sin cos tan exp log tanh`) come from the platform's libm,
 //!   whose error is below 1 ulp on every platform Rust supports; their bounds are moved **two**
 //!   ulps outward, and clamped to the function's known range (`[-1, 1]` for `sin cos tanh`,
@@ -62,14 +65,80 @@ fn up2(x: f64) -> f64 {
     up(up(x))
 }
 
-/// `a·b` with the convention `0·∞ = 0` (interval bounds are limits, not attained values).
+/// Magnitudes below this may lose bits in the error-free transformations (underflow): plain
+/// one-ulp widening is used there.
+const TINY: f64 = 1e-290;
+
+/// Rounded result `r` and the sign of the exact error `exact − r` (−1, 0, 1), or `None` when
+/// the error term cannot be trusted (overflow, underflow, NaN).
 #[inline]
-fn mul0(a: f64, b: f64) -> f64 {
-    if a == 0.0 || b == 0.0 {
-        0.0
-    } else {
-        a * b
+fn directed(r: f64, err: f64) -> Option<i8> {
+    if !r.is_finite() || !err.is_finite() || (r != 0.0 && r.abs() < TINY) {
+        return None;
     }
+    Some(if err > 0.0 {
+        1
+    } else if err < 0.0 {
+        -1
+    } else {
+        0
+    })
+}
+
+/// `[lo, hi]` bounds of the exact value around the rounded `r` given the error sign.
+#[inline]
+fn around(r: f64, sign: Option<i8>) -> (f64, f64) {
+    match sign {
+        Some(0) => (r, r),
+        Some(1) => (r, up(r)),
+        Some(_) => (dn(r), r),
+        None => (dn(r), up(r)),
+    }
+}
+
+/// Bounds of the exact `a + b` (TwoSum error term).
+#[inline]
+fn sum_bounds(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    let err = (a - (s - bb)) + (b - bb);
+    around(s, directed(s, err))
+}
+
+/// Bounds of the exact `a·b` (FMA error term), with `0·∞ = 0` (interval bounds are limits,
+/// not attained values).
+#[inline]
+fn mul_bounds(a: f64, b: f64) -> (f64, f64) {
+    if a == 0.0 || b == 0.0 {
+        return (0.0, 0.0);
+    }
+    let p = a * b;
+    let err = a.mul_add(b, -p);
+    around(p, directed(p, err))
+}
+
+/// Bounds of the exact `a / b`, `b ≠ 0` (residual `a − q·b` by FMA).
+#[inline]
+fn div_bounds(a: f64, b: f64) -> (f64, f64) {
+    let q = a / b;
+    if a == 0.0 && b != 0.0 {
+        return (0.0, 0.0);
+    }
+    let r = (-q).mul_add(b, a);
+    let sign = directed(q, r).map(|s| if b < 0.0 { -s } else { s });
+    // The residual is exact only if a·(1 ± ε) does not underflow; `directed` checks q.
+    around(q, if a.abs() < TINY { None } else { sign })
+}
+
+/// Bounds of the exact `sqrt(x)`, `x ≥ 0`.
+#[inline]
+fn sqrt_bounds(x: f64) -> (f64, f64) {
+    let s = x.sqrt();
+    if x == 0.0 {
+        return (0.0, 0.0);
+    }
+    let r = (-s).mul_add(s, x);
+    around(s, if x < TINY { None } else { directed(s, r) })
 }
 
 impl Interval {
@@ -168,34 +237,26 @@ impl Interval {
 
     pub fn add(self, o: Interval) -> Interval {
         Interval::res(
-            dn(self.lo + o.lo),
-            up(self.hi + o.hi),
+            sum_bounds(self.lo, o.lo).0,
+            sum_bounds(self.hi, o.hi).1,
             self.domain_error | o.domain_error,
         )
     }
 
     pub fn sub(self, o: Interval) -> Interval {
-        Interval::res(
-            dn(self.lo - o.hi),
-            up(self.hi - o.lo),
-            self.domain_error | o.domain_error,
-        )
+        self.add(o.neg())
     }
 
     pub fn mul(self, o: Interval) -> Interval {
         let e = self.domain_error | o.domain_error;
         let p = [
-            mul0(self.lo, o.lo),
-            mul0(self.lo, o.hi),
-            mul0(self.hi, o.lo),
-            mul0(self.hi, o.hi),
+            mul_bounds(self.lo, o.lo),
+            mul_bounds(self.lo, o.hi),
+            mul_bounds(self.hi, o.lo),
+            mul_bounds(self.hi, o.hi),
         ];
-        let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let (lo, hi) = (
-            if lo == 0.0 { 0.0 } else { dn(lo) },
-            if hi == 0.0 { 0.0 } else { up(hi) },
-        );
+        let lo = p.iter().map(|b| b.0).fold(f64::INFINITY, f64::min);
+        let hi = p.iter().map(|b| b.1).fold(f64::NEG_INFINITY, f64::max);
         Interval::res(lo, hi, e)
     }
 
@@ -215,18 +276,18 @@ impl Interval {
             return Interval::ENTIRE.with_error(true);
         }
         let q = [
-            self.lo / o.lo,
-            self.lo / o.hi,
-            self.hi / o.lo,
-            self.hi / o.hi,
+            div_bounds(self.lo, o.lo),
+            div_bounds(self.lo, o.hi),
+            div_bounds(self.hi, o.lo),
+            div_bounds(self.hi, o.hi),
         ];
         // ∞/∞ only arises for unbounded operands; then the result is unbounded.
-        if q.iter().any(|v| v.is_nan()) {
+        if q.iter().any(|v| v.0.is_nan() || v.1.is_nan()) {
             return Interval::ENTIRE.with_error(e);
         }
-        let lo = q.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Interval::res(dn(lo), up(hi), e)
+        let lo = q.iter().map(|b| b.0).fold(f64::INFINITY, f64::min);
+        let hi = q.iter().map(|b| b.1).fold(f64::NEG_INFINITY, f64::max);
+        Interval::res(lo, hi, e)
     }
 
     /// `x²`, tight (no dependency problem).
@@ -238,12 +299,8 @@ impl Interval {
         } else {
             (a.min(b), a.max(b))
         };
-        let lo = if small == 0.0 {
-            0.0
-        } else {
-            dn(small * small).max(0.0)
-        };
-        Interval::res(lo, up(big * big), e)
+        let lo = mul_bounds(small, small).0.max(0.0);
+        Interval::res(lo, mul_bounds(big, big).1, e)
     }
 
     /// `x^n` for an integer `n` (`x^0 = 1`).
@@ -296,9 +353,9 @@ impl Interval {
             }
             0.0
         } else {
-            dn(self.lo.sqrt()).max(0.0)
+            sqrt_bounds(self.lo).0.max(0.0)
         };
-        Interval::res(lo, up(self.hi.sqrt()), e)
+        Interval::res(lo, sqrt_bounds(self.hi).1, e)
     }
 
     pub fn exp(self) -> Interval {
