@@ -47,15 +47,45 @@ fn cases() -> Vec<(String, DynExpr, usize, f64)> {
         ("mul vs".into(), mul(x(), comp(x(), 0)), 0, 5.0),
         ("div vv".into(), div(x(), nbr(0)), 1, 5.0),
         ("div vs".into(), div(nbr(0), comp(x(), 1)), 1, 5.0),
-        ("div ss".into(), vec2(div(comp(x(), 0), comp(nbr(0), 1)), cst(1.0)), 1, 5.0),
+        (
+            "div ss".into(),
+            vec2(div(comp(x(), 0), comp(nbr(0), 1)), cst(1.0)),
+            1,
+            5.0,
+        ),
         ("norm".into(), mul(norm(sub(x(), nbr(0))), x()), 1, 4.0),
         ("dot".into(), mul(dot(x(), nbr(0)), nbr(1)), 2, 3.0),
-        ("dot self".into(), mul(dot(x(), x()), cvec(1.0, -1.0)), 0, 3.0),
-        ("comp and literal".into(), vec2(comp(nbr(0), 1), comp(x(), 0)), 1, 5.0),
+        (
+            "dot self".into(),
+            mul(dot(x(), x()), cvec(1.0, -1.0)),
+            0,
+            3.0,
+        ),
+        (
+            "comp and literal".into(),
+            vec2(comp(nbr(0), 1), comp(x(), 0)),
+            1,
+            5.0,
+        ),
         ("paper coupled".into(), paper_coupled(), 2, 6.0),
         (
+            "cos squared".into(),
+            mul(pow(cos(sub(x(), nbr(0))), 2), nbr(0)),
+            1,
+            6.0,
+        ),
+        (
+            "sin squared scalar".into(),
+            mul(pow(sin(comp(x(), 1)), 2), x()),
+            0,
+            6.0,
+        ),
+        (
             "potential".into(),
-            div(sub(nbr(0), x()), sub(cst(30.0), dot(sub(nbr(0), x()), sub(nbr(0), x())))),
+            div(
+                sub(nbr(0), x()),
+                sub(cst(30.0), dot(sub(nbr(0), x()), sub(nbr(0), x()))),
+            ),
             1,
             2.0,
         ),
@@ -94,15 +124,22 @@ fn enclosures_contain_samples() {
         assert!(comp.error().is_none(), "{name}");
         for _ in 0..25 {
             let bx = [rng.interval(c), rng.interval(c)];
-            let bn: Vec<[[f64; 2]; 2]> = (0..n)
-                .map(|_| [rng.interval(c), rng.interval(c)])
-                .collect();
-            let iv = |b: [[f64; 2]; 2]| [Interval::new(b[0][0], b[0][1]), Interval::new(b[1][0], b[1][1])];
+            let bn: Vec<[[f64; 2]; 2]> =
+                (0..n).map(|_| [rng.interval(c), rng.interval(c)]).collect();
+            let iv = |b: [[f64; 2]; 2]| {
+                [
+                    Interval::new(b[0][0], b[0][1]),
+                    Interval::new(b[1][0], b[1][1]),
+                ]
+            };
             let ix = iv(bx);
             let inb: Vec<[Interval; 2]> = bn.iter().map(|b| iv(*b)).collect();
             let vals = comp.eval_interval(ix, &inb);
             let jac = comp.jacobians_interval(ix, &inb);
-            assert_eq!(vals, jac.f, "{name}: the dual pass's values are the plain enclosure");
+            assert_eq!(
+                vals, jac.f,
+                "{name}: the dual pass's values are the plain enclosure"
+            );
             for s in 0..60 {
                 // Corners first, then uniform samples.
                 let pick = |b: [f64; 2], rng: &mut Rng, bit: usize| {
@@ -119,7 +156,12 @@ fn enclosures_contain_samples() {
                     .collect();
                 let (f, jx, jn) = comp.eval_with_jacobians(x, &nb);
                 for r in 0..2 {
-                    assert!(inside(f[r], &vals[r]), "{name}: f{r}({x:?},{nb:?}) = {} ∉ {:?}", f[r], vals[r]);
+                    assert!(
+                        inside(f[r], &vals[r]),
+                        "{name}: f{r}({x:?},{nb:?}) = {} ∉ {:?}",
+                        f[r],
+                        vals[r]
+                    );
                     for cc in 0..2 {
                         assert!(
                             inside(jx[r][cc], &jac.jx[r][cc]),
@@ -127,12 +169,12 @@ fn enclosures_contain_samples() {
                             jx[r][cc],
                             jac.jx[r][cc]
                         );
-                        for k in 0..n {
+                        for (k, (j, ij)) in jn.iter().zip(&jac.jn).enumerate() {
                             assert!(
-                                inside(jn[k][r][cc], &jac.jn[k][r][cc]),
+                                inside(j[r][cc], &ij[r][cc]),
                                 "{name}: ∂f{r}/∂nbr{k}_{cc} = {} ∉ {:?}",
-                                jn[k][r][cc],
-                                jac.jn[k][r][cc]
+                                j[r][cc],
+                                ij[r][cc]
                             );
                         }
                     }
@@ -178,7 +220,13 @@ fn domain_errors_are_marked() {
     assert!(i(-1.0, 1.0).recip().domain_error);
     assert!(i(-1.0, 1.0).powi(-2).domain_error);
     // Flags propagate.
-    assert!(i(-1.0, 1.0).log().add(i(0.0, 1.0)).mul(i(2.0, 3.0)).domain_error);
+    assert!(
+        i(-1.0, 1.0)
+            .log()
+            .add(i(0.0, 1.0))
+            .mul(i(2.0, 3.0))
+            .domain_error
+    );
     // On a tape: the Jacobian of sqrt on a range touching 0 is unbounded.
     let c = Compiled::new(&sqrt(x()), 0);
     let j = c.jacobians_interval([i(0.0, 1.0), i(1.0, 2.0)], &[]);
@@ -186,7 +234,10 @@ fn domain_errors_are_marked() {
     assert!(!j.jx[0][0].is_bounded());
     assert!(j.jx[1][1].is_bounded());
     // ... and zero cross-derivatives stay exactly zero (no spurious flag).
-    assert_eq!((j.jx[0][1].lo, j.jx[0][1].hi, j.jx[0][1].domain_error), (0.0, 0.0, false));
+    assert_eq!(
+        (j.jx[0][1].lo, j.jx[0][1].hi, j.jx[0][1].domain_error),
+        (0.0, 0.0, false)
+    );
 }
 
 #[test]
@@ -224,7 +275,10 @@ fn basic_operations_enclose_the_exact_real_result() {
             (pa.div(pb), q(a) / q(b)),
         ];
         for (k, (iv, exact)) in checks.iter().enumerate() {
-            assert!(q(iv.lo) <= *exact && *exact <= q(iv.hi), "op {k} on {a}, {b}: {iv:?}");
+            assert!(
+                q(iv.lo) <= *exact && *exact <= q(iv.hi),
+                "op {k} on {a}, {b}: {iv:?}"
+            );
             if q(iv.lo) == *exact {
                 assert_eq!(iv.lo, iv.hi, "exact result kept as a point");
             } else {

@@ -41,7 +41,12 @@ fn family() -> Vec<(&'static str, DynExpr, usize, [f64; 2])> {
             1,
             [-5.0, 5.0],
         ),
-        ("tanh saturation", mul(cst(2.0), tanh(sub(nbr(0), x()))), 1, [-4.0, 4.0]),
+        (
+            "tanh saturation",
+            mul(cst(2.0), tanh(sub(nbr(0), x()))),
+            1,
+            [-4.0, 4.0],
+        ),
         (
             "exp/log safe",
             add(
@@ -55,14 +60,20 @@ fn family() -> Vec<(&'static str, DynExpr, usize, [f64; 2])> {
             "components and literal",
             vec2(
                 mul(comp(x(), 1), cos(comp(nbr(0), 0))),
-                sub(sqrt(add(cst(2.0), pow(comp(x(), 0), 2))), pow(comp(nbr(0), 1), 3)),
+                sub(
+                    sqrt(add(cst(2.0), pow(comp(x(), 0), 2))),
+                    pow(comp(nbr(0), 1), 3),
+                ),
             ),
             1,
             [-2.0, 2.0],
         ),
         (
             "division and negative power",
-            add(div(x(), add(cst(3.0), pow(norm(nbr(0)), 2))), pow(add(cvec(5.0, 6.0), x()), -2)),
+            add(
+                div(x(), add(cst(3.0), pow(norm(nbr(0)), 2))),
+                pow(add(cvec(5.0, 6.0), x()), -2),
+            ),
             1,
             [-1.0, 1.0],
         ),
@@ -126,7 +137,10 @@ fn jacobians_match_central_differences() {
             assert_eq!(jn.len(), n);
             let scale = 1.0 + f[0].abs().max(f[1].abs());
             let fx = fd_jac(&c, x, &nbrs, 0);
-            assert!(close(jx, fx, scale), "{name} at {x:?} {nbrs:?}: ad {jx:?} fd {fx:?}");
+            assert!(
+                close(jx, fx, scale),
+                "{name} at {x:?} {nbrs:?}: ad {jx:?} fd {fx:?}"
+            );
             for (k, j) in jn.iter().enumerate() {
                 let fk = fd_jac(&c, x, &nbrs, k + 1);
                 assert!(close(*j, fk, scale), "{name} slot {k}: ad {j:?} fd {fk:?}");
@@ -177,7 +191,10 @@ fn domain_problems_are_non_finite_not_panics() {
         let f = c.eval(p, &[]);
         let j = c.jacobian_x(p, &[]);
         let ok = f.iter().all(|v| v.is_finite()) && j.iter().flatten().all(|v| v.is_finite());
-        assert!(!ok, "{e:?} at {p:?} should give a non-finite value or slope");
+        assert!(
+            !ok,
+            "{e:?} at {p:?} should give a non-finite value or slope"
+        );
     }
     // sqrt at 0: value finite, slope infinite.
     let c = Compiled::new(&sqrt(x()), 0);
@@ -205,7 +222,10 @@ fn missing_neighbours_and_bad_slots_do_not_panic() {
     assert!(Compiled::try_new(&bad, 2).is_err());
     let c = Compiled::new(&bad, 2);
     assert!(c.error().is_some());
-    assert!(c.eval([0.0, 0.0], &[[0.0; 2]; 3]).iter().all(|v| v.is_nan()));
+    assert!(c
+        .eval([0.0, 0.0], &[[0.0; 2]; 3])
+        .iter()
+        .all(|v| v.is_nan()));
     // A scalar coupling is rejected.
     assert!(Compiled::try_new(&norm(x()), 0).is_err());
 }

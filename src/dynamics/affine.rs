@@ -175,10 +175,7 @@ fn lin(e: &DynExpr, n: usize, depth: usize) -> Option<Av> {
             a.map(|l| l.as_const().map(|c| Lin::constant(apply(*f, c), n)))
         }
         DynKind::Norm(a) => match lin(a, n, d)? {
-            Av::V([x, y]) => Some(Av::S(Lin::constant(
-                x.as_const()?.hypot(y.as_const()?),
-                n,
-            ))),
+            Av::V([x, y]) => Some(Av::S(Lin::constant(x.as_const()?.hypot(y.as_const()?), n))),
             Av::S(_) => None,
         },
         DynKind::Dot(a, b) => match (lin(a, n, d)?, lin(b, n, d)?) {

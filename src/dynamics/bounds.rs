@@ -259,12 +259,11 @@ fn estimate(c: &Compiled, dims: &[Interval]) -> Result<[f64; 3], Trouble> {
     let (x, nbrs) = pairs(dims);
     let j = c.jacobians_interval(x, &nbrs);
     let ok_f = j.f.iter().all(Interval::is_bounded);
-    let ok_j = j
-        .jx
-        .iter()
-        .flatten()
-        .chain(j.jn.iter().flatten().flatten())
-        .all(Interval::is_bounded);
+    let ok_j =
+        j.jx.iter()
+            .flatten()
+            .chain(j.jn.iter().flatten().flatten())
+            .all(Interval::is_bounded);
     if !ok_f || !ok_j {
         // Locate the culprit (falls back to the whole expression's first instruction).
         let t = c.trouble(x, &nbrs).unwrap_or(if !ok_f {
@@ -371,14 +370,14 @@ pub fn bounds_with(
             }
         }
         let (d, width) = w;
-        if !(width > 0.0) {
+        if width.is_nan() || width <= 0.0 {
             continue;
         }
         let Some(iv) = leaf.dims.get(d).copied() else {
             break;
         };
         let mid = iv.mid();
-        if !(mid > iv.lo && mid < iv.hi) {
+        if mid <= iv.lo || mid >= iv.hi || mid.is_nan() {
             continue;
         }
         let mut a = leaf.dims.clone();
@@ -481,7 +480,11 @@ pub fn local_domains(grid: &Grid, cell: Hex, dir: Dir, nbr_cells: &[Hex]) -> (Bo
 pub fn rho(y: f64, b: &Bounds, n_i: usize, hex_side: f64, e0: f64, umax: f64) -> f64 {
     let p = Interval::point;
     let y = p(y.max(0.0));
-    let k = p(2.0).mul(p(3.0).sqrt()).mul(p(hex_side)).mul(p(b.lbar)).mul(p(n_i as f64));
+    let k = p(2.0)
+        .mul(p(3.0).sqrt())
+        .mul(p(hex_side))
+        .mul(p(b.lbar))
+        .mul(p(n_i as f64));
     let first = if b.l == 0.0 {
         k.mul(y)
     } else {

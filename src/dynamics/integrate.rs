@@ -49,9 +49,17 @@ pub fn rk4_team(
     let (mut k1, mut k2, mut k3, mut k4) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let x0: Vec<[f64; 2]> = xs.to_vec();
     deriv(&x0, &mut k1, &mut nb);
-    let s: Vec<[f64; 2]> = x0.iter().zip(&k1).map(|(x, k)| axpy(*x, dt / 2.0, *k)).collect();
+    let s: Vec<[f64; 2]> = x0
+        .iter()
+        .zip(&k1)
+        .map(|(x, k)| axpy(*x, dt / 2.0, *k))
+        .collect();
     deriv(&s, &mut k2, &mut nb);
-    let s: Vec<[f64; 2]> = x0.iter().zip(&k2).map(|(x, k)| axpy(*x, dt / 2.0, *k)).collect();
+    let s: Vec<[f64; 2]> = x0
+        .iter()
+        .zip(&k2)
+        .map(|(x, k)| axpy(*x, dt / 2.0, *k))
+        .collect();
     deriv(&s, &mut k3, &mut nb);
     let s: Vec<[f64; 2]> = x0.iter().zip(&k3).map(|(x, k)| axpy(*x, dt, *k)).collect();
     deriv(&s, &mut k4, &mut nb);

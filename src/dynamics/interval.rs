@@ -141,6 +141,9 @@ fn sqrt_bounds(x: f64) -> (f64, f64) {
     around(s, if x < TINY { None } else { directed(s, r) })
 }
 
+// The named methods are the primary API (they read well in chains such as `a.mul(b).add(c)`);
+// the operator traits below delegate to them.
+#[allow(clippy::should_implement_trait)]
 impl Interval {
     pub const ENTIRE: Interval = Interval {
         lo: f64::NEG_INFINITY,
@@ -321,7 +324,7 @@ impl Interval {
         if n == 1 {
             return self;
         }
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             // Even: x^n = (x²)^(n/2) with x² ≥ 0, monotone on [0, ∞).
             return pow_nonneg(self.sqr(), n / 2).with_error(e);
         }
@@ -447,6 +450,41 @@ impl Interval {
             Func::Tanh => self.tanh(),
             Func::Abs => self.abs(),
         }
+    }
+}
+
+impl std::ops::Add for Interval {
+    type Output = Interval;
+    fn add(self, o: Interval) -> Interval {
+        Interval::add(self, o)
+    }
+}
+
+impl std::ops::Sub for Interval {
+    type Output = Interval;
+    fn sub(self, o: Interval) -> Interval {
+        Interval::sub(self, o)
+    }
+}
+
+impl std::ops::Mul for Interval {
+    type Output = Interval;
+    fn mul(self, o: Interval) -> Interval {
+        Interval::mul(self, o)
+    }
+}
+
+impl std::ops::Div for Interval {
+    type Output = Interval;
+    fn div(self, o: Interval) -> Interval {
+        Interval::div(self, o)
+    }
+}
+
+impl std::ops::Neg for Interval {
+    type Output = Interval;
+    fn neg(self) -> Interval {
+        Interval::neg(self)
     }
 }
 

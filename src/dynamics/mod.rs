@@ -10,8 +10,8 @@ pub trait Coupling: Send + Sync {
 }
 
 pub mod affine;
-pub mod build;
 pub mod bounds;
+pub mod build;
 pub mod integrate;
 pub mod interval;
 pub mod num;
@@ -19,8 +19,8 @@ pub mod tape;
 
 pub use affine::{affine_form, is_affine, AffineForm};
 pub use bounds::{
-    bounds, bounds_with, local_domains, rho, rho_connectivity, Bounds, BoundsError,
-    BoundsOptions, Boxd,
+    bounds, bounds_with, local_domains, rho, rho_connectivity, Bounds, BoundsError, BoundsOptions,
+    Boxd,
 };
 pub use integrate::{rk4_single, rk4_single_const, rk4_team};
 pub use interval::Interval;

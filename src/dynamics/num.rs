@@ -143,7 +143,10 @@ impl Num for Interval {
     fn norm(a: Interval, b: Interval) -> Interval {
         let s = a.sqr().add(b.sqr());
         let n = s.sqrt();
-        Interval { lo: n.lo.max(0.0), ..n }
+        Interval {
+            lo: n.lo.max(0.0),
+            ..n
+        }
     }
     fn abs_slope(self) -> Interval {
         let e = self.domain_error;
@@ -259,7 +262,10 @@ impl<V: Num> Num for Dual<V> {
             (false, true) => self.d[k].div(o.v),
             _ => self.d[k].sub(q.mul(o.d[k])).div(o.v),
         };
-        Dual { v: q, d: [t(0), t(1)] }
+        Dual {
+            v: q,
+            d: [t(0), t(1)],
+        }
     }
     #[inline]
     fn neg(self) -> Self {
@@ -311,7 +317,10 @@ impl<V: Num> Num for Dual<V> {
     fn norm(a: Self, b: Self) -> Self {
         let n = V::norm(a.v, b.v);
         let t = |k: usize| V::norm_tangent(a.v, b.v, n, a.d[k], b.d[k]);
-        Dual { v: n, d: [t(0), t(1)] }
+        Dual {
+            v: n,
+            d: [t(0), t(1)],
+        }
     }
     fn is_zero(&self) -> bool {
         self.v.is_zero() && self.d[0].is_zero() && self.d[1].is_zero()

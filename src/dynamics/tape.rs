@@ -70,7 +70,11 @@ struct Instr {
 #[derive(Clone, Debug, PartialEq)]
 pub enum CompileError {
     /// A `Neighbour(slot)` with `slot ≥ n_neighbours`.
-    NeighbourSlot { slot: usize, n_neighbours: usize, span: Span },
+    NeighbourSlot {
+        slot: usize,
+        n_neighbours: usize,
+        span: Span,
+    },
     /// Operand types violate the typing rules of [`DynExpr`].
     Type { span: Span, message: String },
     /// The whole expression is a scalar; a coupling term is a 2-vector.
@@ -102,8 +106,12 @@ impl std::error::Error for CompileError {}
 /// A coupling term `f(x, x̄)` compiled to a tape. Cheap to clone, `Send + Sync`.
 #[derive(Clone, Debug)]
 pub struct Compiled {
+    /// The tape for `f64` and dual-number evaluation.
     code: Vec<Instr>,
-    spans: Vec<Span>,
+    /// The tape for interval evaluation: the same function, with rewrites that reduce the
+    /// dependency problem (`sin(u)^2 = (1 − cos 2u)/2`, ...).
+    icode: Vec<Instr>,
+    ispans: Vec<Span>,
     n_neighbours: usize,
     /// Set when compilation failed ([`Compiled::new`] on an unchecked expression): every
     /// evaluation returns NaN.
@@ -137,6 +145,8 @@ struct Builder<'a> {
     spans: Vec<Span>,
     shared: HashMap<Instr, u32>,
     n: usize,
+    /// Building the interval tape (dependency-reducing rewrites on).
+    interval: bool,
     _expr: std::marker::PhantomData<&'a DynExpr>,
 }
 
@@ -220,10 +230,30 @@ impl Builder<'_> {
                 }
                 (Op::Div(ra, rb), self.is_vec(ra))
             }
-            DynKind::Pow(a, n) => {
-                let ra = self.compile(a, d)?;
-                (Op::Powi(ra, *n), self.is_vec(ra))
-            }
+            DynKind::Pow(a, n) => match (&a.kind, *n, self.interval) {
+                // Interval tape: sin(u)² = (1 − cos 2u)/2, cos(u)² = (1 + cos 2u)/2. The same
+                // reals, but the value and, above all, the derivative sin(2u)·u' are enclosed
+                // without the dependency between sin(u) and cos(u) in 2·sin(u)·cos(u)·u'.
+                (DynKind::Func(f @ (Func::Sin | Func::Cos), u), 2, true) => {
+                    let ru = self.compile(u, d)?;
+                    let vec = self.is_vec(ru);
+                    let two = self.push(Op::Const(2f64.to_bits()), false, e.span);
+                    let one = self.push(Op::Const(1f64.to_bits()), false, e.span);
+                    let half = self.push(Op::Const(0.5f64.to_bits()), false, e.span);
+                    let u2 = self.push(Op::Mul(two, ru), vec, e.span);
+                    let c2 = self.push(Op::Func(func_code(Func::Cos), u2), vec, e.span);
+                    let t = if *f == Func::Sin {
+                        self.push(Op::Sub(one, c2), vec, e.span)
+                    } else {
+                        self.push(Op::Add(one, c2), vec, e.span)
+                    };
+                    (Op::Mul(half, t), vec)
+                }
+                _ => {
+                    let ra = self.compile(a, d)?;
+                    (Op::Powi(ra, *n), self.is_vec(ra))
+                }
+            },
             DynKind::Func(f, a) => {
                 let ra = self.compile(a, d)?;
                 (Op::Func(func_code(*f), ra), self.is_vec(ra))
@@ -245,7 +275,9 @@ impl Builder<'_> {
         };
         let want_vec = e.ty == Ty::Vec2;
         if want_vec != vec {
-            return Err(ty_err("the node's recorded type does not match its operands"));
+            return Err(ty_err(
+                "the node's recorded type does not match its operands",
+            ));
         }
         Ok(self.push(op, vec, e.span))
     }
@@ -285,6 +317,11 @@ fn run<T: Num>(code: &[Instr], regs: &mut [[T; 2]], input: impl Fn(usize) -> [T;
                 let (a, b) = (g(a), g(b));
                 lanes(v, |c| a[c].sub(b[c]))
             }
+            // `u·u` and `dot(u, u)` as squares: the same in f64, tight in intervals.
+            Op::Mul(a, b) if a == b => {
+                let a = g(a);
+                lanes(v, |c| a[c].sqr())
+            }
             Op::Mul(a, b) => {
                 let (a, b) = (g(a), g(b));
                 lanes(v, |c| a[c].mul(b[c]))
@@ -306,6 +343,11 @@ fn run<T: Num>(code: &[Instr], regs: &mut [[T; 2]], input: impl Fn(usize) -> [T;
                 let a = g(a);
                 let n = T::norm(a[0], a[1]);
                 [n, n]
+            }
+            Op::Dot(a, b) if a == b => {
+                let a = g(a);
+                let s = a[0].sqr().add(a[1].sqr());
+                [s, s]
             }
             Op::Dot(a, b) => {
                 let (a, b) = (g(a), g(b));
@@ -360,6 +402,37 @@ fn jac_of<V: Copy>(out: [Dual<V>; 2]) -> [[V; 2]; 2] {
     [out[0].d, out[1].d]
 }
 
+/// Builds one tape; `interval` turns on the dependency-reducing rewrites.
+fn build(
+    expr: &DynExpr,
+    n_neighbours: usize,
+    interval: bool,
+) -> Result<(Vec<Instr>, Vec<Span>), CompileError> {
+    let mut b = Builder {
+        code: Vec::new(),
+        spans: Vec::new(),
+        shared: HashMap::new(),
+        n: n_neighbours,
+        interval,
+        _expr: std::marker::PhantomData,
+    };
+    let out = b.compile(expr, 0)?;
+    if !b.is_vec(out) {
+        return Err(CompileError::NotVector { span: expr.span });
+    }
+    // The output is the last instruction unless it was shared with an earlier one; then
+    // append a copy so that `run`'s last value is the output.
+    if out as usize + 1 != b.code.len() {
+        let zero = b.push(Op::Const(0f64.to_bits()), false, expr.span);
+        b.code.push(Instr {
+            op: Op::Add(out, zero),
+            vec: true,
+        });
+        b.spans.push(expr.span);
+    }
+    Ok((b.code, b.spans))
+}
+
 impl Compiled {
     /// Compiles `expr` for an agent with `n_neighbours` neighbour slots.
     ///
@@ -371,7 +444,8 @@ impl Compiled {
             Ok(c) => c,
             Err(e) => Compiled {
                 code: Vec::new(),
-                spans: Vec::new(),
+                icode: Vec::new(),
+                ispans: Vec::new(),
                 n_neighbours,
                 error: Some(e),
             },
@@ -379,30 +453,12 @@ impl Compiled {
     }
 
     pub fn try_new(expr: &DynExpr, n_neighbours: usize) -> Result<Compiled, CompileError> {
-        let mut b = Builder {
-            code: Vec::new(),
-            spans: Vec::new(),
-            shared: HashMap::new(),
-            n: n_neighbours,
-            _expr: std::marker::PhantomData,
-        };
-        let out = b.compile(expr, 0)?;
-        if !b.is_vec(out) {
-            return Err(CompileError::NotVector { span: expr.span });
-        }
-        // The output is the last instruction unless it was shared with an earlier one; then
-        // append a copy so that `run`'s last value is the output.
-        if out as usize + 1 != b.code.len() {
-            let zero = b.push(Op::Const(0f64.to_bits()), false, expr.span);
-            b.code.push(Instr {
-                op: Op::Add(out, zero),
-                vec: true,
-            });
-            b.spans.push(expr.span);
-        }
+        let (code, _) = build(expr, n_neighbours, false)?;
+        let (icode, ispans) = build(expr, n_neighbours, true)?;
         Ok(Compiled {
-            code: b.code,
-            spans: b.spans,
+            code,
+            icode,
+            ispans,
             n_neighbours,
             error: None,
         })
@@ -449,7 +505,10 @@ impl Compiled {
     fn dual_pass(&self, seed: usize, x: [f64; 2], nbrs: &[[f64; 2]]) -> [Dual<f64>; 2] {
         if self.error.is_some() {
             let n = Dual::constant(f64::NAN);
-            let n = Dual { v: n.v, d: [n.v; 2] };
+            let n = Dual {
+                v: n.v,
+                d: [n.v; 2],
+            };
             return [n, n];
         }
         with_regs::<Dual<f64>, _>(self.code.len(), |regs| {
@@ -495,8 +554,8 @@ impl Compiled {
         if self.error.is_some() {
             return [Interval::ENTIRE.div(Interval::point(0.0)); 2];
         }
-        with_regs::<Interval, _>(self.code.len(), |regs| {
-            run(&self.code, regs, |k| interval_input(k, x, nbrs))
+        with_regs::<Interval, _>(self.icode.len(), |regs| {
+            run(&self.icode, regs, |k| interval_input(k, x, nbrs))
         })
     }
 
@@ -513,8 +572,8 @@ impl Compiled {
                 let d = Dual { v: e, d: [e, e] };
                 return [d, d];
             }
-            with_regs::<Dual<Interval>, _>(self.code.len(), |regs| {
-                run(&self.code, regs, |k| {
+            with_regs::<Dual<Interval>, _>(self.icode.len(), |regs| {
+                run(&self.icode, regs, |k| {
                     seeded(interval_input(k, x, nbrs), k == seed)
                 })
             })
@@ -523,7 +582,9 @@ impl Compiled {
         IntervalJacobians {
             f: [p0[0].v, p0[1].v],
             jx: jac_of(p0),
-            jn: (0..self.n_neighbours).map(|k| jac_of(pass(k + 1))).collect(),
+            jn: (0..self.n_neighbours)
+                .map(|k| jac_of(pass(k + 1)))
+                .collect(),
         }
     }
 
@@ -539,20 +600,20 @@ impl Compiled {
             };
             return Some(Trouble::Domain(span));
         }
-        let n = self.code.len();
+        let n = self.icode.len();
         let mut first: Option<(usize, Trouble)> = None;
         for seed in 0..=self.n_neighbours {
             let z = Dual::constant(Interval::point(0.0));
             let mut regs = vec![[z, z]; n];
-            run(&self.code, &mut regs, |k| {
+            run(&self.icode, &mut regs, |k| {
                 seeded(interval_input(k, x, nbrs), k == seed)
             });
-            for (i, (r, ins)) in regs.iter().zip(&self.code).enumerate() {
+            for (i, (r, ins)) in regs.iter().zip(&self.icode).enumerate() {
                 if first.is_some_and(|(j, _)| j <= i) {
                     break;
                 }
                 let lanes = if ins.vec { &r[..] } else { &r[..1] };
-                let span = self.spans.get(i).copied().unwrap_or_default();
+                let span = self.ispans.get(i).copied().unwrap_or_default();
                 let t = if lanes.iter().any(|l| l.v.domain_error) {
                     Some(Trouble::Domain(span))
                 } else if lanes.iter().any(|l| !l.v.is_bounded()) {
