@@ -210,7 +210,7 @@ pub struct BoundsOptions {
 
 impl Default for BoundsOptions {
     fn default() -> BoundsOptions {
-        BoundsOptions { max_splits: 96 }
+        BoundsOptions { max_splits: 48 }
     }
 }
 

@@ -378,7 +378,11 @@ fn lanes<T: Copy>(vec: bool, f: impl Fn(usize) -> T) -> [T; 2] {
 #[inline]
 fn with_regs<T: Num, R>(n: usize, f: impl FnOnce(&mut [[T; 2]]) -> R) -> R {
     let z = T::cst(0.0);
-    if n <= STACK_REGS {
+    // Tiers, so that a short tape does not pay for initializing a large buffer.
+    if n <= 16 {
+        let mut buf = [[z, z]; 16];
+        f(&mut buf[..n])
+    } else if n <= STACK_REGS {
         let mut buf = [[z, z]; STACK_REGS];
         f(&mut buf[..n])
     } else {
