@@ -240,3 +240,23 @@ fn shared_subexpressions_are_compiled_once() {
     let v = c.eval([1.0, 2.0], &[[4.0, 6.0]]);
     assert_eq!(v, [75.0, 100.0]);
 }
+
+#[test]
+fn deep_expressions_are_rejected_not_overflowing() {
+    let mut e = x();
+    for _ in 0..1000 {
+        e = neg(e);
+    }
+    assert!(matches!(
+        Compiled::try_new(&e, 0),
+        Err(mitlc::dynamics::CompileError::TooDeep { .. })
+    ));
+    assert!(mitlc::dynamics::affine_form(&e, 0).is_none());
+    let mut ok = x();
+    for _ in 0..200 {
+        ok = neg(ok);
+    }
+    let c = Compiled::new(&ok, 0);
+    assert_eq!(c.eval([1.0, -2.0], &[]), [1.0, -2.0]);
+    assert!(mitlc::dynamics::is_affine(&ok));
+}

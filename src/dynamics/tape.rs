@@ -22,7 +22,7 @@ use std::collections::HashMap;
 pub const STACK_REGS: usize = 64;
 
 /// Deepest expression nesting [`Compiled::try_new`] accepts.
-pub const MAX_DEPTH: usize = 2000;
+pub const MAX_DEPTH: usize = 256;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 enum Op {
