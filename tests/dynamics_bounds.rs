@@ -455,7 +455,7 @@ fn paper_example_rho_exceeds_inscribed_radius() {
             if worst.is_none_or(|w| b.m > w.m) {
                 worst = Some(b);
             }
-            if dir == Dir::ALL[0] || worst == Some(b) {
+            {
                 println!(
                     "agent {} {:?}: M = {:.4}, L = {:.4}, L̄ = {:.4}; ρ(0.25) = {:.4} (e0 = 0), {:.4} (e0 = √3R)",
                     i + 1,
