@@ -71,7 +71,7 @@ const FACTOR: f64 = std::f64::consts::SQRT_2 * (1.0 + 1e-9);
 fn affine_couplings_match_closed_forms() {
     let mut rng = Rng(11);
     for case in 0..60 {
-        let n = case % 3;
+        let n = case % 5;
         let a = rng.mat();
         let bs: Vec<[[f64; 2]; 2]> = (0..n).map(|_| rng.mat()).collect();
         let c = [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0)];

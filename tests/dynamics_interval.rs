@@ -69,6 +69,12 @@ fn cases() -> Vec<(String, DynExpr, usize, f64)> {
         ),
         ("paper coupled".into(), paper_coupled(), 2, 6.0),
         (
+            "five neighbours".into(),
+            add(consensus(&[0, 1, 2, 3, 4], 0.3), mul(sin(nbr(4)), nbr(3))),
+            5,
+            3.0,
+        ),
+        (
             "cos squared".into(),
             mul(pow(cos(sub(x(), nbr(0))), 2), nbr(0)),
             1,

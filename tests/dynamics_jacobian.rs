@@ -30,6 +30,12 @@ fn family() -> Vec<(&'static str, DynExpr, usize, [f64; 2])> {
         ("paper linear", paper_linear(), 2, [-10.0, 10.0]),
         ("consensus", consensus(&[0, 1, 2], 0.7), 3, [-5.0, 5.0]),
         (
+            "five neighbours (two AD passes)",
+            add(consensus(&[0, 1, 2, 3, 4], 0.3), mul(sin(nbr(4)), nbr(3))),
+            5,
+            [-5.0, 5.0],
+        ),
+        (
             "connectivity norm^2 weight",
             mul(pow(norm(d()), 2), d()),
             1,

@@ -184,26 +184,27 @@ impl Num for Interval {
     }
 }
 
-/// A forward-mode dual number: a value and its derivatives along two seeded directions.
+/// A forward-mode dual number: a value and its derivatives along `K` seeded directions
+/// (`K = 2`: the two components of one 2-vector input; `K = 2·(N + 1)`: all inputs at once).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Dual<V> {
+pub struct Dual<V, const K: usize = 2> {
     pub v: V,
-    pub d: [V; 2],
+    pub d: [V; K],
 }
 
-impl<V: Num> Dual<V> {
+impl<V: Num, const K: usize> Dual<V, K> {
     #[inline]
-    pub fn constant(v: V) -> Dual<V> {
+    pub fn constant(v: V) -> Self {
         Dual {
             v,
-            d: [V::cst(0.0), V::cst(0.0)],
+            d: [V::cst(0.0); K],
         }
     }
 
-    /// `v` with derivative `1` along direction `k` and `0` along the other.
+    /// `v` with derivative `1` along direction `k` and `0` along the others.
     #[inline]
-    pub fn seeded(v: V, k: usize) -> Dual<V> {
-        let mut d = [V::cst(0.0), V::cst(0.0)];
+    pub fn seeded(v: V, k: usize) -> Self {
+        let mut d = [V::cst(0.0); K];
         if let Some(s) = d.get_mut(k) {
             *s = V::cst(1.0);
         }
@@ -213,16 +214,15 @@ impl<V: Num> Dual<V> {
     /// `v` with tangents `slope·d`. A zero tangent stays zero whatever the slope (also an
     /// infinite or flagged one): an input that does not reach this node has no influence.
     #[inline]
-    fn chain(v: V, slope: V, d: [V; 2]) -> Dual<V> {
-        let t = |x: V| if x.is_zero() { x } else { slope.mul(x) };
+    fn chain(v: V, slope: V, d: [V; K]) -> Self {
         Dual {
             v,
-            d: [t(d[0]), t(d[1])],
+            d: d.map(|x| if x.is_zero() { x } else { slope.mul(x) }),
         }
     }
 }
 
-impl<V: Num> Num for Dual<V> {
+impl<V: Num, const K: usize> Num for Dual<V, K> {
     #[inline]
     fn cst(c: f64) -> Self {
         Dual::constant(V::cst(c))
@@ -231,14 +231,14 @@ impl<V: Num> Num for Dual<V> {
     fn add(self, o: Self) -> Self {
         Dual {
             v: self.v.add(o.v),
-            d: [self.d[0].add(o.d[0]), self.d[1].add(o.d[1])],
+            d: std::array::from_fn(|k| self.d[k].add(o.d[k])),
         }
     }
     #[inline]
     fn sub(self, o: Self) -> Self {
         Dual {
             v: self.v.sub(o.v),
-            d: [self.d[0].sub(o.d[0]), self.d[1].sub(o.d[1])],
+            d: std::array::from_fn(|k| self.d[k].sub(o.d[k])),
         }
     }
     #[inline]
@@ -251,7 +251,7 @@ impl<V: Num> Num for Dual<V> {
         };
         Dual {
             v: self.v.mul(o.v),
-            d: [t(0), t(1)],
+            d: std::array::from_fn(t),
         }
     }
     #[inline]
@@ -264,14 +264,14 @@ impl<V: Num> Num for Dual<V> {
         };
         Dual {
             v: q,
-            d: [t(0), t(1)],
+            d: std::array::from_fn(t),
         }
     }
     #[inline]
     fn neg(self) -> Self {
         Dual {
             v: self.v.neg(),
-            d: [self.d[0].neg(), self.d[1].neg()],
+            d: self.d.map(V::neg),
         }
     }
     #[inline]
@@ -316,14 +316,13 @@ impl<V: Num> Num for Dual<V> {
     #[inline]
     fn norm(a: Self, b: Self) -> Self {
         let n = V::norm(a.v, b.v);
-        let t = |k: usize| V::norm_tangent(a.v, b.v, n, a.d[k], b.d[k]);
         Dual {
             v: n,
-            d: [t(0), t(1)],
+            d: std::array::from_fn(|k| V::norm_tangent(a.v, b.v, n, a.d[k], b.d[k])),
         }
     }
     fn is_zero(&self) -> bool {
-        self.v.is_zero() && self.d[0].is_zero() && self.d[1].is_zero()
+        self.v.is_zero() && self.d.iter().all(V::is_zero)
     }
     fn abs_slope(self) -> Self {
         Dual::constant(self.v.abs_slope())

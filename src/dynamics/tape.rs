@@ -7,9 +7,9 @@
 //! subexpressions are compiled once (hash-consing), and evaluation allocates nothing for tapes
 //! of at most [`STACK_REGS`] instructions.
 //!
-//! The same tape is run over `f64` (values), [`Dual`]`<f64>` (forward-mode Jacobians: one pass
-//! per 2-vector input, seeding its two components), [`Interval`] (sound value enclosures) and
-//! `Dual<Interval>` (sound Jacobian enclosures).
+//! The same tape is run over `f64` (values), [`Dual`]`<f64, K>` (forward-mode Jacobians: the
+//! `2·(N + 1)` input components seeded on `K` tangents, one pass for up to three neighbours),
+//! [`Interval`] (sound value enclosures) and `Dual<Interval, K>` (sound Jacobian enclosures).
 
 use super::interval::Interval;
 use super::num::{Dual, Num};
@@ -391,19 +391,63 @@ fn with_regs<T: Num, R>(n: usize, f: impl FnOnce(&mut [[T; 2]]) -> R) -> R {
     }
 }
 
-/// Dual inputs seeded along the components of input `seed`.
+/// Dual inputs for input `input`: inputs `first .. first + K/2` are seeded, input `p`'s
+/// component `c` on tangent `2·(p − first) + c`; the others are constants.
 #[inline]
-fn seeded<V: Num>(p: [V; 2], here: bool) -> [Dual<V>; 2] {
-    if here {
-        [Dual::seeded(p[0], 0), Dual::seeded(p[1], 1)]
-    } else {
-        [Dual::constant(p[0]), Dual::constant(p[1])]
+fn seeded<V: Num, const K: usize>(p: [V; 2], input: usize, first: usize) -> [Dual<V, K>; 2] {
+    match input.checked_sub(first) {
+        Some(o) if o < K / 2 => [Dual::seeded(p[0], 2 * o), Dual::seeded(p[1], 2 * o + 1)],
+        _ => [Dual::constant(p[0]), Dual::constant(p[1])],
     }
 }
 
+/// The 2×2 Jacobian block on tangents `2s, 2s + 1`, as rows.
 #[inline]
-fn jac_of<V: Copy>(out: [Dual<V>; 2]) -> [[V; 2]; 2] {
-    [out[0].d, out[1].d]
+fn jac_of<V: Num, const K: usize>(out: [Dual<V, K>; 2], s: usize) -> [[V; 2]; 2] {
+    let g = |r: usize, c: usize| out[r].d.get(2 * s + c).copied().unwrap_or(V::cst(f64::NAN));
+    [[g(0, 0), g(0, 1)], [g(1, 0), g(1, 1)]]
+}
+
+/// The value and the Jacobian blocks of all `n_inputs` inputs (0 = x, k + 1 = slot k), in
+/// `⌈n_inputs / (K/2)⌉` forward passes of `K` tangents.
+fn jacobians_k<V: Num, const K: usize>(
+    code: &[Instr],
+    n_inputs: usize,
+    input: &impl Fn(usize) -> [V; 2],
+) -> ([V; 2], Vec<[[V; 2]; 2]>) {
+    let per = (K / 2).max(1);
+    let nan = V::cst(f64::NAN);
+    let mut val = [nan, nan];
+    let mut jacs = Vec::with_capacity(n_inputs);
+    let mut first = 0;
+    while first < n_inputs {
+        let out = with_regs::<Dual<V, K>, _>(code.len(), |regs| {
+            run(code, regs, |k| seeded::<V, K>(input(k), k, first))
+        });
+        if first == 0 {
+            val = [out[0].v, out[1].v];
+        }
+        for s in 0..per.min(n_inputs - first) {
+            jacs.push(jac_of(out, s));
+        }
+        first += per;
+    }
+    (val, jacs)
+}
+
+/// [`jacobians_k`] with the tangent count fitted to the number of inputs: one pass for up to
+/// three neighbours, passes of four inputs beyond.
+fn jacobians_all<V: Num>(
+    code: &[Instr],
+    n_inputs: usize,
+    input: impl Fn(usize) -> [V; 2],
+) -> ([V; 2], Vec<[[V; 2]; 2]>) {
+    match n_inputs {
+        0 | 1 => jacobians_k::<V, 2>(code, n_inputs.max(1), &input),
+        2 => jacobians_k::<V, 4>(code, n_inputs, &input),
+        3 => jacobians_k::<V, 6>(code, n_inputs, &input),
+        _ => jacobians_k::<V, 8>(code, n_inputs, &input),
+    }
 }
 
 /// Builds one tape; `interval` turns on the dependency-reducing rewrites.
@@ -505,52 +549,58 @@ impl Compiled {
         })
     }
 
-    /// One forward-mode pass seeding input `seed` (0 = x, k + 1 = neighbour slot k).
-    fn dual_pass(&self, seed: usize, x: [f64; 2], nbrs: &[[f64; 2]]) -> [Dual<f64>; 2] {
-        if self.error.is_some() {
-            let n = Dual::constant(f64::NAN);
-            let n = Dual {
-                v: n.v,
-                d: [n.v; 2],
-            };
-            return [n, n];
+    /// The input positions: 0 = x, k + 1 = neighbour slot k (NaN when missing).
+    #[inline]
+    fn point_input(x: [f64; 2], nbrs: &[[f64; 2]], k: usize) -> [f64; 2] {
+        if k == 0 {
+            x
+        } else {
+            nbrs.get(k - 1).copied().unwrap_or([f64::NAN; 2])
         }
-        with_regs::<Dual<f64>, _>(self.code.len(), |regs| {
-            run(&self.code, regs, |k| {
-                let p = if k == 0 {
-                    x
-                } else {
-                    nbrs.get(k - 1).copied().unwrap_or([f64::NAN; 2])
-                };
-                seeded(p, k == seed)
-            })
-        })
     }
 
-    /// `∂f/∂x` as rows (`jac[r][c] = ∂f_r/∂x_c`), by forward-mode AD. Where `f` is not
-    /// differentiable the result may be non-finite (`sqrt` at 0, `log` at 0), except at the
-    /// kinks of `abs` and `norm`, where the slope 0 (an element of the Clarke gradient) is used.
+    /// `∂f/∂x` as rows (`jac[r][c] = ∂f_r/∂x_c`), by forward-mode AD (one pass, two tangents).
+    /// Where `f` is not differentiable the result may be non-finite (`sqrt` at 0, `log` at 0),
+    /// except at the kinks of `abs` and `norm`, where the slope 0 (an element of the Clarke
+    /// gradient) is used.
     pub fn jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [[f64; 2]; 2] {
-        jac_of(self.dual_pass(0, x, nbrs))
+        if self.error.is_some() {
+            return [[f64::NAN; 2]; 2];
+        }
+        let out = with_regs::<Dual<f64, 2>, _>(self.code.len(), |regs| {
+            run(&self.code, regs, |k| {
+                seeded::<f64, 2>(Self::point_input(x, nbrs, k), k, 0)
+            })
+        });
+        jac_of(out, 0)
     }
 
     /// `∂f/∂x_k` for each neighbour slot `k`, as rows.
     pub fn jacobian_nbr(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> Vec<[[f64; 2]; 2]> {
-        (0..self.n_neighbours)
-            .map(|k| jac_of(self.dual_pass(k + 1, x, nbrs)))
-            .collect()
+        self.eval_with_jacobians(x, nbrs).2
     }
 
-    /// `(f, ∂f/∂x, [∂f/∂x_k])` in `1 + N` forward passes.
+    /// `(f, ∂f/∂x, [∂f/∂x_k])` in one forward pass with `2·(N + 1)` tangents (for N ≤ 3;
+    /// passes of four inputs beyond).
     #[allow(clippy::type_complexity)]
     pub fn eval_with_jacobians(
         &self,
         x: [f64; 2],
         nbrs: &[[f64; 2]],
     ) -> ([f64; 2], [[f64; 2]; 2], Vec<[[f64; 2]; 2]>) {
-        let p0 = self.dual_pass(0, x, nbrs);
-        let f = [p0[0].v, p0[1].v];
-        (f, jac_of(p0), self.jacobian_nbr(x, nbrs))
+        if self.error.is_some() {
+            let j = [[f64::NAN; 2]; 2];
+            return ([f64::NAN; 2], j, vec![j; self.n_neighbours]);
+        }
+        let (f, mut jacs) = jacobians_all::<f64>(&self.code, self.n_neighbours + 1, |k| {
+            Self::point_input(x, nbrs, k)
+        });
+        let jx = if jacs.is_empty() {
+            [[f64::NAN; 2]; 2]
+        } else {
+            jacs.remove(0)
+        };
+        (f, jx, jacs)
     }
 
     /// A sound enclosure of `f` over the box `x × nbrs` (outward rounding).
@@ -564,32 +614,31 @@ impl Compiled {
     }
 
     /// Sound enclosures of `f` and of its Jacobians over the box `x × nbrs`, by forward-mode
-    /// AD over intervals (`1 + N` passes).
+    /// AD over intervals (one pass for N ≤ 3).
     pub fn jacobians_interval(
         &self,
         x: [Interval; 2],
         nbrs: &[[Interval; 2]],
     ) -> IntervalJacobians {
-        let pass = |seed: usize| -> [Dual<Interval>; 2] {
-            if self.error.is_some() {
-                let e = Interval::ENTIRE.div(Interval::point(0.0));
-                let d = Dual { v: e, d: [e, e] };
-                return [d, d];
-            }
-            with_regs::<Dual<Interval>, _>(self.icode.len(), |regs| {
-                run(&self.icode, regs, |k| {
-                    seeded(interval_input(k, x, nbrs), k == seed)
-                })
-            })
-        };
-        let p0 = pass(0);
-        IntervalJacobians {
-            f: [p0[0].v, p0[1].v],
-            jx: jac_of(p0),
-            jn: (0..self.n_neighbours)
-                .map(|k| jac_of(pass(k + 1)))
-                .collect(),
+        if self.error.is_some() {
+            let e = Interval::ENTIRE.div(Interval::point(0.0));
+            let j = [[e; 2]; 2];
+            return IntervalJacobians {
+                f: [e; 2],
+                jx: j,
+                jn: vec![j; self.n_neighbours],
+            };
         }
+        let (f, mut jacs) = jacobians_all::<Interval>(&self.icode, self.n_neighbours + 1, |k| {
+            interval_input(k, x, nbrs)
+        });
+        let e = Interval::ENTIRE.div(Interval::point(0.0));
+        let jx = if jacs.is_empty() {
+            [[e; 2]; 2]
+        } else {
+            jacs.remove(0)
+        };
+        IntervalJacobians { f, jx, jn: jacs }
     }
 
     /// The first instruction (in evaluation order) whose interval value or derivative goes
@@ -607,10 +656,10 @@ impl Compiled {
         let n = self.icode.len();
         let mut first: Option<(usize, Trouble)> = None;
         for seed in 0..=self.n_neighbours {
-            let z = Dual::constant(Interval::point(0.0));
+            let z = Dual::<Interval, 2>::constant(Interval::point(0.0));
             let mut regs = vec![[z, z]; n];
             run(&self.icode, &mut regs, |k| {
-                seeded(interval_input(k, x, nbrs), k == seed)
+                seeded::<Interval, 2>(interval_input(k, x, nbrs), k, seed)
             });
             for (i, (r, ins)) in regs.iter().zip(&self.icode).enumerate() {
                 if first.is_some_and(|(j, _)| j <= i) {
