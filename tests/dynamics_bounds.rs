@@ -492,3 +492,58 @@ fn paper_example_rho_exceeds_inscribed_radius() {
         }
     }
 }
+
+#[test]
+fn tightening_diagnostic_gives_the_numbers() {
+    use mitlc::dynamics::{tightening_diagnostic, RhoParams};
+    let c = Compiled::new(&paper_coupled(), 2);
+    let grid = Grid::new([-10.0, 10.0], [-10.0, 10.0], 1.0);
+    let (xd, nd) = local_domains(
+        &grid,
+        Hex::new(0, 5),
+        Dir::S,
+        &[Hex::new(-4, -2), Hex::new(5, -6)],
+    );
+    let b = bounds(&c, xd, &nd).unwrap();
+    let p = RhoParams {
+        bounds: b,
+        n_i: 2,
+        hex_side: 1.0,
+        e0: 0.0,
+        umax: 1.0,
+    };
+    // The largest horizon is where ρ crosses the limit.
+    let eps = grid.rh() / 4.0;
+    let y = p.max_horizon(eps);
+    assert!(y > 0.0 && p.rho(y) <= eps && p.rho(y * (1.0 + 1e-6)) > eps);
+    let (t1, t2) = p.terms(0.25);
+    assert!((t1.min(t2) - p.rho(0.25)).abs() < 1e-9);
+    assert!((p.rho_tilde() - 2.0 * 3f64.sqrt() * b.lbar * 2.0 / b.l).abs() < 1e-12);
+    let d = tightening_diagnostic(
+        "a1",
+        &p,
+        3.0,
+        "the terminal radius ε",
+        eps,
+        mitlc::span::Span::new(5, 9),
+        mitlc::span::Span::new(20, 40),
+    );
+    assert_eq!(d.code, "E0504");
+    assert!(
+        d.message.contains("ρ(3)") && d.message.contains("0.2165"),
+        "{}",
+        d.message
+    );
+    assert!(d.notes.iter().any(|n| n.contains("L = 3")), "{:?}", d.notes);
+    assert!(
+        d.notes.iter().any(|n| n.contains("only for horizons y ≤ 0.01")),
+        "{:?}",
+        d.notes
+    );
+    let root = env!("CARGO_MANIFEST_DIR");
+    assert!(
+        std::fs::read_to_string(format!("{root}/docs/errors/E0504.md"))
+            .unwrap()
+            .starts_with("# E0504: ")
+    );
+}

@@ -15,6 +15,7 @@ pub mod build;
 pub mod integrate;
 pub mod interval;
 pub mod num;
+pub mod robust;
 pub mod tape;
 
 pub use affine::{affine_form, is_affine, AffineForm};
@@ -25,4 +26,5 @@ pub use bounds::{
 pub use integrate::{rk4_single, rk4_single_const, rk4_team};
 pub use interval::Interval;
 pub use num::Dual;
+pub use robust::{tightening_diagnostic, RhoParams};
 pub use tape::{all_finite, jac_finite, CompileError, Compiled, IntervalJacobians, Trouble};
