@@ -62,9 +62,10 @@ fn sigma(blocks: &[[[f64; 2]; 2]]) -> f64 {
         .max()
 }
 
-/// The sound over-approximation factor documented in docs/dynamics.md: the bounds use
-/// entrywise magnitudes, `‖|J|‖₂ ≤ ‖J‖_F ≤ √2·‖J‖₂` for a rank ≤ 2 matrix, and
-/// `‖(max|f₀|, max|f₁|)‖ ≤ √2·max‖f‖`; plus rounding.
+/// The documented over-approximation factors (docs/dynamics.md): for an affine coupling the
+/// interval Jacobians are points and `‖Mid‖₂ + ‖Rad‖₂` is the exact norm, so L and L̄ are exact
+/// up to rounding; M loses at most √2 (`‖(max|f₀|, max|f₁|)‖ ≤ √2·max‖f‖`).
+const EXACT: f64 = 1.0 + 1e-9;
 const FACTOR: f64 = std::f64::consts::SQRT_2 * (1.0 + 1e-9);
 
 #[test]
@@ -107,11 +108,11 @@ fn affine_couplings_match_closed_forms() {
             "M {b:?} vs {m_exact}"
         );
         assert!(
-            l_exact * (1.0 - 1e-12) <= b.l && b.l <= FACTOR * l_exact + 1e-300,
+            l_exact * (1.0 - 1e-12) <= b.l && b.l <= EXACT * l_exact + 1e-300,
             "L {b:?} vs {l_exact}"
         );
         assert!(
-            lbar_exact * (1.0 - 1e-12) <= b.lbar && b.lbar <= FACTOR * lbar_exact + 1e-300,
+            lbar_exact * (1.0 - 1e-12) <= b.lbar && b.lbar <= EXACT * lbar_exact + 1e-300,
             "L̄ {b:?} vs {lbar_exact}"
         );
     }
@@ -536,7 +537,9 @@ fn tightening_diagnostic_gives_the_numbers() {
     );
     assert!(d.notes.iter().any(|n| n.contains("L = 3")), "{:?}", d.notes);
     assert!(
-        d.notes.iter().any(|n| n.contains("only for horizons y ≤ 0.01")),
+        d.notes
+            .iter()
+            .any(|n| n.contains("only for horizons y ≤ 0.01")),
         "{:?}",
         d.notes
     );

@@ -237,7 +237,8 @@ fn pairs(dims: &[Interval]) -> ([Interval; 2], Vec<[Interval; 2]>) {
     (x, p.get(1..).map(<[_]>::to_vec).unwrap_or_default())
 }
 
-/// Upper bound of `‖Mg‖₂` for a nonnegative 2×n matrix given by its rows.
+/// Upper bound of `‖A‖₂` for a real 2×n matrix given by its rows: `‖A‖₂² = λ_max(A·Aᵀ)`,
+/// the larger eigenvalue of a symmetric 2×2 matrix in closed form, in interval arithmetic.
 pub(crate) fn spectral_upper(r0: &[f64], r1: &[f64]) -> f64 {
     let p = Interval::point;
     let dot = |a: &[f64], b: &[f64]| {
@@ -253,6 +254,35 @@ pub(crate) fn spectral_upper(r0: &[f64], r1: &[f64]) -> f64 {
     let lam = mean.add(disc);
     let s = Interval::new(0.0, lam.hi.max(0.0)).sqrt();
     s.hi
+}
+
+/// An upper bound of `sup ‖J‖₂` over the real matrices `J` of a 2×n interval matrix (rows as
+/// concatenated chunks): the smaller of
+/// - `‖Mg‖₂` with `Mg` the entrywise magnitudes (`|J| ≤ Mg` and the spectral norm is monotone
+///   on nonnegative matrices), and
+/// - `‖Mid‖₂ + ‖Rad‖₂` with `J = Mid + E`, `|E| ≤ Rad` (exact for point matrices, i.e. affine
+///   couplings).
+fn interval_matrix_norm(r0: &[&[Interval]], r1: &[&[Interval]]) -> f64 {
+    let flat =
+        |r: &[&[Interval]]| -> Vec<Interval> { r.iter().flat_map(|c| c.iter().copied()).collect() };
+    let (a, b) = (flat(r0), flat(r1));
+    let mag = |v: &[Interval]| -> Vec<f64> { v.iter().map(Interval::mag).collect() };
+    let by_mag = spectral_upper(&mag(&a), &mag(&b));
+    let mid = |v: &[Interval]| -> Vec<f64> { v.iter().map(Interval::mid).collect() };
+    let rad = |v: &[Interval]| -> Vec<f64> {
+        v.iter()
+            .map(|i| {
+                let m = i.mid();
+                let lo = Interval::point(m).sub(Interval::point(i.lo)).hi;
+                let hi = Interval::point(i.hi).sub(Interval::point(m)).hi;
+                lo.max(hi).max(0.0)
+            })
+            .collect()
+    };
+    let by_mid = Interval::point(spectral_upper(&mid(&a), &mid(&b)))
+        .add(Interval::point(spectral_upper(&rad(&a), &rad(&b))))
+        .hi;
+    by_mag.min(by_mid)
 }
 
 fn estimate(c: &Compiled, dims: &[Interval]) -> Result<[f64; 3], Trouble> {
@@ -282,19 +312,13 @@ fn estimate(c: &Compiled, dims: &[Interval]) -> Result<[f64; 3], Trouble> {
         .add(Interval::point(j.f[1].mag()).sqr())
         .sqrt()
         .hi;
-    let l = spectral_upper(
-        &[j.jx[0][0].mag(), j.jx[0][1].mag()],
-        &[j.jx[1][0].mag(), j.jx[1][1].mag()],
-    );
-    let row = |r: usize| -> Vec<f64> {
-        j.jn.iter()
-            .flat_map(|b| [b[r][0].mag(), b[r][1].mag()])
-            .collect()
-    };
+    let l = interval_matrix_norm(&[&j.jx[0][..]], &[&j.jx[1][..]]);
+    let r0: Vec<&[Interval]> = j.jn.iter().map(|b| &b[0][..]).collect();
+    let r1: Vec<&[Interval]> = j.jn.iter().map(|b| &b[1][..]).collect();
     let lbar = if j.jn.is_empty() {
         0.0
     } else {
-        spectral_upper(&row(0), &row(1))
+        interval_matrix_norm(&r0, &r1)
     };
     Ok([m, l, lbar])
 }
