@@ -140,17 +140,16 @@ pub enum Trouble {
     Slope(Span),
 }
 
-struct Builder<'a> {
+struct Builder {
     code: Vec<Instr>,
     spans: Vec<Span>,
     shared: HashMap<Instr, u32>,
     n: usize,
     /// Building the interval tape (dependency-reducing rewrites on).
     interval: bool,
-    _expr: std::marker::PhantomData<&'a DynExpr>,
 }
 
-impl Builder<'_> {
+impl Builder {
     fn push(&mut self, op: Op, vec: bool, span: Span) -> u32 {
         let ins = Instr { op, vec };
         if let Some(&r) = self.shared.get(&ins) {
@@ -462,7 +461,6 @@ fn build(
         shared: HashMap::new(),
         n: n_neighbours,
         interval,
-        _expr: std::marker::PhantomData,
     };
     let out = b.compile(expr, 0)?;
     if !b.is_vec(out) {
