@@ -82,15 +82,6 @@ pub struct Bounds {
     pub lbar: f64,
 }
 
-/// Which of the three bounds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Quantity {
-    M,
-    L,
-    Lbar,
-}
-
 /// Why no finite sound bound could be computed.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

@@ -1,5 +1,14 @@
 //! Dynamics: evaluation, forward-mode automatic differentiation and sound interval bounds of
-//! the coupling terms `f_i(x_i, x̄_i)` (SEMANTICS §5).
+//! the coupling terms `f_i(x_i, x̄_i)` (SEMANTICS §5). See `docs/dynamics.md`.
+//!
+//! - [`tape`]: [`Compiled`], the flat tape, values and Jacobians (`f64`, intervals);
+//! - [`num`]: the number types of the tape, forward-mode [`Dual`] numbers;
+//! - [`interval`]: outward-rounded [`Interval`] arithmetic;
+//! - [`bounds`]: M, L, L̄ over a domain, the transition domains, Lemma 2's ρ, ρ_c;
+//! - [`robust`]: explaining the `lipschitz` tightening (E0504);
+//! - [`affine`]: exact affine closed forms;
+//! - [`integrate`]: RK4 for the team and for one agent;
+//! - [`build`]: constructors of typed expressions.
 
 /// An evaluable coupling term `f(x, x̄)`, the interface the ROCP and the simulation use.
 /// `nbrs[k]` is the position of neighbour slot `k` (the order of `Agent::neighbours`).
