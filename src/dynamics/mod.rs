@@ -4,7 +4,7 @@
 //! - [`tape`]: [`Compiled`], the flat tape, values and Jacobians (`f64`, intervals);
 //! - [`num`]: the number types of the tape, forward-mode [`Dual`] numbers;
 //! - [`interval`]: outward-rounded [`Interval`] arithmetic;
-//! - [`bounds`]: M, L, L̄ over a domain, the transition domains, Lemma 2's ρ, ρ_c;
+//! - [`bounds`](mod@bounds): M, L, L̄ over a domain, the transition domains, Lemma 2's ρ, ρ_c;
 //! - [`robust`]: explaining the `lipschitz` tightening (E0504);
 //! - [`affine`]: exact affine closed forms;
 //! - [`integrate`]: RK4 for the team and for one agent;
