@@ -498,6 +498,11 @@ impl Compiled {
         }
     }
 
+    /// The coupling term of a checked agent, with its neighbour slots.
+    pub fn for_agent(agent: &crate::model::Agent) -> Compiled {
+        Compiled::new(&agent.dynamics.coupling, agent.neighbours.len())
+    }
+
     pub fn try_new(expr: &DynExpr, n_neighbours: usize) -> Result<Compiled, CompileError> {
         let (code, _) = build(expr, n_neighbours, false)?;
         let (icode, ispans) = build(expr, n_neighbours, true)?;
