@@ -503,6 +503,7 @@ impl Compiled {
         Compiled::new(&agent.dynamics.coupling, agent.neighbours.len())
     }
 
+    /// Compiles `expr`, or says why it violates the typing rules of [`DynExpr`] or the slots.
     pub fn try_new(expr: &DynExpr, n_neighbours: usize) -> Result<Compiled, CompileError> {
         let (code, _) = build(expr, n_neighbours, false)?;
         let (icode, ispans) = build(expr, n_neighbours, true)?;
