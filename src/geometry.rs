@@ -542,7 +542,7 @@ mod tests {
             let c = g.center(h);
             assert_eq!(g.hex_at(c), h);
             for k in 0..12 {
-                let a = k as f64 * 0.5236 + 0.1;
+                let a = k as f64 * std::f64::consts::FRAC_PI_6 + 0.1;
                 let p = [c[0] + 0.8 * g.rh() * a.cos(), c[1] + 0.8 * g.rh() * a.sin()];
                 assert_eq!(g.hex_at(p), h);
             }
