@@ -8,7 +8,7 @@
 //! agent's task is evaluated on the timed word of its trajectory (cells at t_k = k·T) by the
 //! direct evaluator of Definition 4. The prefix and at least two turns of the cycle are run.
 
-use crate::dynamics::Coupling;
+use crate::dynamics::{rk4_team, Coupling};
 use crate::geometry::{Dir, Grid, Hex, Side};
 use crate::mitl::word::LassoWord;
 use crate::model::Model;
@@ -190,37 +190,6 @@ fn update_min(slot: &mut Option<Extreme>, value: f64, agent: usize, time: f64) {
 pub const POS_TOL: f64 = 1e-6;
 pub const INPUT_REL_TOL: f64 = 1e-6;
 
-/// One RK4 step of the whole team with inputs held: agent `i`'s neighbour slot `k` is agent
-/// `model.agents[i].neighbours[k]`.
-fn rk4_team(model: &Model, f: &[&dyn Coupling], xs: &mut [[f64; 2]], us: &[[f64; 2]], dt: f64) {
-    let n = xs.len();
-    let deriv = |pos: &[[f64; 2]]| -> Vec<[f64; 2]> {
-        (0..n)
-            .map(|i| {
-                let nb: Vec<[f64; 2]> =
-                    model.agents[i].neighbours.iter().map(|&j| pos[j]).collect();
-                let v = f[i].eval(pos[i], &nb);
-                [v[0] + us[i][0], v[1] + us[i][1]]
-            })
-            .collect()
-    };
-    let add = |a: &[[f64; 2]], k: &[[f64; 2]], s: f64| -> Vec<[f64; 2]> {
-        a.iter()
-            .zip(k)
-            .map(|(p, d)| [p[0] + s * d[0], p[1] + s * d[1]])
-            .collect()
-    };
-    let k1 = deriv(xs);
-    let k2 = deriv(&add(xs, &k1, dt / 2.0));
-    let k3 = deriv(&add(xs, &k2, dt / 2.0));
-    let k4 = deriv(&add(xs, &k3, dt));
-    for i in 0..n {
-        for c in 0..2 {
-            xs[i][c] += dt / 6.0 * (k1[i][c] + 2.0 * k2[i][c] + 2.0 * k3[i][c] + k4[i][c]);
-        }
-    }
-}
-
 /// Options of a validation run.
 #[derive(Clone, Debug)]
 pub struct Options {
@@ -281,6 +250,7 @@ pub fn validate(
         return v;
     }
     let mut xs: Vec<[f64; 2]> = model.agents.iter().map(|a| a.start).collect();
+    let slots: Vec<Vec<usize>> = model.agents.iter().map(|a| a.neighbours.clone()).collect();
     // Cells actually occupied at every t_k, read off the trajectory.
     let mut seen: Vec<Vec<Option<Hex>>> = xs.iter().map(|x| vec![grid.cell_of(*x)]).collect();
 
@@ -381,7 +351,7 @@ pub fn validate(
                 }
             }
             for s in 0..subs {
-                rk4_team(model, f, &mut xs, &us, dt);
+                rk4_team(f, &slots, &mut xs, &us, dt);
                 let t = t0 + f64::from(z) * h + f64::from(s + 1) * dt;
                 v.times.push(t);
                 for i in 0..n {
