@@ -16,6 +16,8 @@ pub struct File {
     pub items: Vec<Item>,
 }
 
+// Items are few and short-lived; boxing them would only add noise.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Item {
     Let(LetItem),
@@ -68,6 +70,7 @@ pub struct Entry {
     pub span: Span,
 }
 
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
     Expr(Expr),

@@ -203,9 +203,7 @@ impl<'a> Checker<'a> {
     }
 
     fn eval_let(&mut self, idx: usize, use_span: Span) -> Option<CVal> {
-        let Some(item) = self.let_items.get(idx).copied() else {
-            return None;
-        };
+        let item = self.let_items.get(idx).copied()?;
         if let Some(u) = self.let_used.get_mut(idx) {
             *u = true;
         }

@@ -1,1 +1,188 @@
+use super::*;
+use crate::geometry::Hex;
+use crate::model::{DynKind, Ty};
 
+const BASE: &str = "workspace { bounds = [-10, 10] x [-10, 10]; hex_side = 1; }\n\
+                    timing { step = 3; sample = 0.25; }\n";
+
+fn codes(src: &str) -> Vec<&'static str> {
+    check(src).diagnostics.iter().map(|d| d.code).collect()
+}
+
+fn model(src: &str) -> Model {
+    let out = check(src);
+    match out.model {
+        Some(m) => m,
+        None => panic!("{:#?}", out.diagnostics),
+    }
+}
+
+#[test]
+fn paper_example_model() {
+    let src = include_str!("../../specs/paper_example.mitlsys");
+    let m = model(src);
+    assert_eq!(m.agents.len(), 3);
+    let cells: Vec<Hex> = m.agents.iter().map(|a| a.start_cell).collect();
+    assert_eq!(cells, [Hex::new(0, 5), Hex::new(-4, -2), Hex::new(5, -6)]);
+    assert_eq!(m.agents[0].neighbours, [1, 2]);
+    assert_eq!(m.agents[1].neighbours, [0, 2]);
+    assert_eq!(m.timing.samples_per_step, 12);
+    let f = &m.agents[0].dynamics.coupling;
+    assert_eq!(f.ty, Ty::Vec2);
+    // -2x + a2 + a3 - sin(x - a2)^2: ((((-2 * x) + a2) + a3) - (sin(x - a2))^2)
+    let DynKind::Sub(lhs, rhs) = &f.kind else {
+        panic!("{f:?}")
+    };
+    assert!(matches!(rhs.kind, DynKind::Pow(_, 2)));
+    let DynKind::Add(_, a3) = &lhs.kind else {
+        panic!("{lhs:?}")
+    };
+    assert_eq!(a3.kind, DynKind::Neighbour(1));
+    assert_eq!(m.agents[0].controller.terminal.value, m.grid.rh() / 4.0);
+    assert_eq!(
+        m.agents[0].controller.q.span,
+        Some(m.agents[0].controller.q.span.unwrap())
+    );
+}
+
+#[test]
+fn input_may_come_first_and_drift_may_be_zero() {
+    let m = model(&format!(
+        "{BASE}agent a {{ start = (0, 0); sensing = 1; umax = 1; dynamics = u + -x; task = true; }}\n\
+         agent b {{ start = (5, 0); sensing = 1; umax = 1; dynamics = u; task = true; }}"
+    ));
+    let DynKind::Neg(x) = &m.agents[0].dynamics.coupling.kind else {
+        panic!()
+    };
+    assert_eq!(x.kind, DynKind::SelfPos);
+    let DynKind::Vec(a, b) = &m.agents[1].dynamics.coupling.kind else {
+        panic!()
+    };
+    assert_eq!(
+        (a.kind.clone(), b.kind.clone()),
+        (DynKind::Const(0.0), DynKind::Const(0.0))
+    );
+}
+
+#[test]
+fn neighbours_use_the_smaller_radius() {
+    let src = format!(
+        "{BASE}agent a {{ start = (0, 0); sensing = 10; umax = 1; dynamics = u; task = true; }}\n\
+         agent b {{ start = (4.5, 2.598076211353316); sensing = 3; umax = 1; dynamics = u; task = true; }}\n\
+         agent c {{ start = (-3, 0); sensing = 10; umax = 1; dynamics = a - x + u; task = true; }}"
+    );
+    let m = model(&src);
+    assert_eq!(
+        m.agents[0].neighbours,
+        [2],
+        "b is 5.2 away, beyond b's radius 3"
+    );
+    assert_eq!(m.agents[2].neighbours, [0]);
+    assert!(matches!(
+        m.agents[2].dynamics.coupling.kind,
+        DynKind::Sub(ref n, _) if n.kind == DynKind::Neighbour(0)
+    ));
+}
+
+#[test]
+fn every_semantic_error_is_reported_in_one_run() {
+    let src = "workspace { bounds = [-10, 10] x [-10, 10]; hex_side = 1; }\n\
+               timing { step = 3; sample = 0.7; }\n\
+               agent a { start = (0, 0); sensing = 0; umax = 1; label p = cells (1, 0); dynamics = x; task = F[3, 1] p; }";
+    assert_eq!(codes(src), ["E0304", "E0307", "E0208", "E0320"]);
+}
+
+#[test]
+fn exact_where_needed_real_elsewhere() {
+    let m = model(
+        "let t = 10 * 3 / 4;\nworkspace { bounds = [-10, 10] x [-10, 10]; hex_side = 1; }\n\
+         timing { step = t; sample = t / 5; }\n\
+         agent a { start = (0, 2 * rh); sensing = 1; umax = pi; dynamics = u; task = F[0, t] true; }",
+    );
+    assert_eq!(m.timing.step, crate::rational::ratio(15, 2).unwrap());
+    assert_eq!(m.timing.samples_per_step, 5);
+    assert_eq!(m.agents[0].start_cell, Hex::new(0, 1));
+    assert!((m.agents[0].umax - std::f64::consts::PI).abs() < 1e-15);
+    assert_eq!(
+        codes(&BASE.replace("step = 3", "step = 3 * rh / rh")),
+        ["E0108", "E0305"]
+    );
+}
+
+#[test]
+fn settings_carry_their_spans_and_defaults() {
+    let src = format!(
+        "controller {{ R = diag(2, 3); max_iter = 50; }}\nlimits {{ max_states = 10; }}\n{BASE}\
+         agent a {{ start = (0, 0); sensing = 1; umax = 1; dynamics = u; task = true; controller {{ R = diag(4, 5); }} }}\n\
+         agent b {{ start = (5, 0); sensing = 1; umax = 1; dynamics = u; task = true; }}"
+    );
+    let m = model(&src);
+    let (a, b) = (&m.agents[0].controller, &m.agents[1].controller);
+    assert_eq!(a.r.value, [4.0, 5.0]);
+    assert_eq!(b.r.value, [2.0, 3.0]);
+    let s = b.r.span.expect("span");
+    assert_eq!(&src[s.start..s.end], "R = diag(2, 3);");
+    assert_eq!(a.solver.max_iter.value, 50);
+    assert_eq!(a.q.span, None);
+    assert_eq!(a.solver.scp_max_iter.value, 30);
+    assert_eq!(m.limits.max_states.value, 10);
+    assert_eq!(m.limits.max_cells.value, 1_000_000);
+}
+
+#[test]
+fn fast_cells_equal_grid_cells_in() {
+    use crate::geometry::{Grid, Shape};
+    let g = Grid::new([-10.0, 10.0], [-7.0, 9.0], 0.7);
+    let shapes = [
+        Shape::Box {
+            x: [-3.0, 2.5],
+            y: [-1.0, 4.0],
+        },
+        Shape::Box {
+            x: [-30.0, 30.0],
+            y: [-30.0, 30.0],
+        },
+        Shape::Disk {
+            center: [1.05, 0.606],
+            radius: 2.0,
+        },
+        Shape::Disk {
+            center: [9.0, 8.0],
+            radius: 3.3,
+        },
+        Shape::Polygon(vec![[0.0, 0.0], [5.0, 1.0], [2.0, 6.0], [-1.0, 3.0]]),
+        Shape::Polygon(vec![[-10.0, -7.0], [10.0, -7.0], [0.0, 9.0]]),
+        Shape::Box {
+            x: [20.0, 30.0],
+            y: [0.0, 1.0],
+        },
+    ];
+    for s in &shapes {
+        assert_eq!(regions::cells_near(&g, s), g.cells_in(s), "{s:?}");
+    }
+}
+
+#[test]
+fn summary_reports_delta_per_task() {
+    let src = include_str!("../../specs/paper_example.mitlsys");
+    let s = Summary::of(&model(src));
+    let deltas: Vec<Option<&str>> = s
+        .agents
+        .iter()
+        .map(|a| a.task.as_ref().and_then(|t| t.delta.as_deref()))
+        .collect();
+    assert_eq!(deltas, [Some("3"), Some("0.5"), Some("1")]);
+    assert_eq!(s.workspace.cells, model(src).grid.len());
+}
+
+#[test]
+fn warnings_do_not_block_the_model() {
+    let out = check(
+        &(BASE.to_string() + "agent a { start = (0, 0); sensing = 1; umax = 1; dynamics = u; }"),
+    );
+    assert!(out.model.is_some());
+    assert_eq!(
+        out.diagnostics.iter().map(|d| d.code).collect::<Vec<_>>(),
+        ["W0002"]
+    );
+}

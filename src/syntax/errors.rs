@@ -352,11 +352,11 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
     if at_end && item_start < src.len() {
         let mut d = Diagnostic::error(
             "E0005",
-            format!("unexpected end of file: expected {}", join_or(&list)),
+            format!("unexpected end of input: expected {}", join_or(&list)),
         )
         .at(
             Span::new(src.len().saturating_sub(1).max(item_start), src.len()),
-            "the file ends here",
+            "the input ends here",
         );
         if let Some(w) = lex::word_at(src, item_start) {
             d = d.with_label(

@@ -24,6 +24,7 @@ const ITEM_KEYWORDS: [&str; 7] = [
 ];
 
 /// Rejects an unterminated block comment (E0002) and too deep nesting (E0008).
+#[allow(clippy::result_large_err)]
 pub fn prescan(src: &str) -> Result<(), Diagnostic> {
     let b = src.as_bytes();
     let mut i = 0;
