@@ -338,6 +338,12 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
     if expected.contains(&Expect::Statement) {
         expected.remove(&Expect::Key);
     }
+    if expected.contains(&Expect::Expr) {
+        // Names, calls and parenthesized expressions are expressions.
+        for x in [Expect::LParen, Expect::Name, Expect::Key] {
+            expected.remove(&x);
+        }
+    }
     // Drop operator alternatives when something structural is expected as well.
     let structural = expected
         .iter()

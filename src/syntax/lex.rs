@@ -120,7 +120,7 @@ pub fn skip_trivia(s: &str) -> usize {
             return i;
         }
         match b[i] {
-            b' ' | b'\t' | b'\r' | b'\n' => i += 1,
+            b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c => i += 1,
             b'/' if b.get(i + 1) == Some(&b'/') => {
                 while i < b.len() && b[i] != b'\n' {
                     i += 1;

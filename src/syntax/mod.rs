@@ -27,9 +27,26 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
         diags.push(d);
         return (file, diags);
     }
+    // The common case: the whole file parses in one go.
+    if let Ok(pairs) = MitlsysParser::parse(Rule::file, src) {
+        let b = tree::Builder::new(0);
+        for pair in pairs {
+            if pair.as_rule() != Rule::EOI {
+                if let Some(item) = b.item(pair) {
+                    file.items.push(item);
+                }
+            }
+        }
+        diags.extend(b.into_errors());
+        return (file, diags);
+    }
+    // Item by item, to report an error in every broken item. Each item is parsed on the text
+    // up to the next item keyword at brace depth 0, so the whole is linear in the file size.
     let mut pos = 0usize;
     while pos <= src.len() {
-        let Some(rest) = src.get(pos..) else { break };
+        let start = pos + src.get(pos..).map(lex::skip_trivia).unwrap_or(0);
+        let end = lex::resync(src, start, start + 1).unwrap_or(src.len());
+        let Some(rest) = src.get(pos..end) else { break };
         match MitlsysParser::parse(Rule::file_item, rest) {
             Ok(pairs) => {
                 let mut progressed = false;
@@ -56,7 +73,6 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
                 }
             }
             Err(e) => {
-                let start = pos + lex::skip_trivia(rest);
                 let d = errors::syntax_error(src, pos, start, &e);
                 let err_pos = errors::error_pos(pos, &e);
                 diags.push(d);

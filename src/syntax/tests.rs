@@ -123,3 +123,14 @@ fn expressions_parse_with_the_documented_precedence() {
     };
     assert!(matches!(pow.kind, ExprKind::Bin(BinOp::Pow, _, _)));
 }
+
+#[test]
+fn the_grammar_and_the_keyword_list_agree() {
+    for kw in errors::KEYWORDS {
+        let (_, d) = parse(&format!("let {kw} = 1;"));
+        assert_eq!(d.first().map(|d| d.code), Some("E0006"), "{kw}");
+        // A longer word that starts with a keyword is a name.
+        let (f, d) = parse(&format!("let {kw}2 = 1;"));
+        assert!(d.is_empty() && f.items.len() == 1, "{kw}2: {d:?}");
+    }
+}
