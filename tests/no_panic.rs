@@ -135,6 +135,22 @@ fn deep_and_long_inputs() {
         "x + ".repeat(20_000)
     );
     assert_sane("long", "sum", &long_sum);
+    // Just under the operator limit (E0009): deep recursion in the parser and the checker,
+    // which run on a thread with a large stack.
+    let near_limit = format!(
+        "{base}agent a {{ start = (0, 0); sensing = 5; umax = 10; label p = cells (1, 0); dynamics = -x + u; task = {}p; }}",
+        "!".repeat(3990)
+    );
+    assert_sane("deep", "negations under the limit", &near_limit);
+    let implications = format!(
+        "{base}agent a {{ start = (0, 0); sensing = 5; umax = 10; label p = cells (1, 0); dynamics = -x + u; task = {}p; }}",
+        "p -> ".repeat(3990)
+    );
+    assert_sane("deep", "implications", &implications);
+    let powers = format!("let a = 1{};", " ^ 1".repeat(3990));
+    assert_sane("deep", "powers", &powers);
+    let formula = format!("{}p", "F ".repeat(3990));
+    assert!(std::panic::catch_unwind(|| mitlc::syntax::parse_formula(&formula)).is_ok());
     let parens = format!("let a = {}1{};", "(".repeat(100_000), ")".repeat(100_000));
     assert_sane("deep", "parens", &parens);
     let many_lets: String = (0..5000)

@@ -381,6 +381,20 @@ impl<'a> Checker<'a> {
         if !ok {
             return;
         }
+        let est = Grid::estimate_cells([x0, x1], [y0, y1], side);
+        let limit = self.limits.max_cells.clone();
+        if est > limit.value as f64 {
+            let mut d = Diagnostic::error("E0315", "the workspace has too many cells")
+                .at(*bspan, format!("about {est:.0} cells"))
+                .with_label(side_span, "hex side")
+                .with_note(format!("the limit `max_cells` is {}", limit.value))
+                .with_help("use a larger `hex_side`, a smaller workspace, or raise `max_cells` in `limits`");
+            if let Some(s) = limit.span {
+                d = d.with_label(s, "limit set here");
+            }
+            self.err(d);
+            return;
+        }
         let far = [x0, x1, y0, y1].iter().fold(0f64, |a, v| a.max(v.abs()));
         if far / side > MAX_COORD_IN_SIDES {
             self.err(
@@ -396,21 +410,17 @@ impl<'a> Checker<'a> {
             );
             return;
         }
-        let est = Grid::estimate_cells([x0, x1], [y0, y1], side);
-        let limit = self.limits.max_cells.clone();
-        if est > limit.value as f64 {
-            let mut d = Diagnostic::error("E0315", "the workspace has too many cells")
-                .at(*bspan, format!("about {est:.0} cells"))
-                .with_label(side_span, "hex side")
-                .with_note(format!("the limit `max_cells` is {}", limit.value))
-                .with_help("use a larger `hex_side`, a smaller workspace, or raise `max_cells` in `limits`");
-            if let Some(s) = limit.span {
-                d = d.with_label(s, "limit set here");
-            }
-            self.err(d);
+        let grid = Grid::new([x0, x1], [y0, y1], side);
+        if grid.len() as u64 > limit.value {
+            // The estimate was just below the limit.
+            self.err(
+                Diagnostic::error("E0315", "the workspace has too many cells")
+                    .at(*bspan, format!("{} cells", grid.len()))
+                    .with_note(format!("the limit `max_cells` is {}", limit.value))
+                    .with_help("use a larger `hex_side`, a smaller workspace, or raise `max_cells` in `limits`"),
+            );
             return;
         }
-        let grid = Grid::new([x0, x1], [y0, y1], side);
         if grid.is_empty() {
             self.err(
                 Diagnostic::error("E0314", "no cell centre lies in the workspace")

@@ -186,3 +186,13 @@ fn warnings_do_not_block_the_model() {
         ["W0002"]
     );
 }
+
+#[test]
+fn negative_exponents_and_unary_minus() {
+    let m = model(&format!(
+        "let half = 2^-1;\nlet minus_four = -2^2;\n{BASE}\
+         agent a {{ start = (0, 0); sensing = minus_four + 5; umax = half; dynamics = u; task = true; }}"
+    ));
+    assert_eq!(m.agents[0].umax, 0.5);
+    assert_eq!(m.agents[0].sensing, 1.0);
+}
