@@ -275,13 +275,7 @@ impl<'a> Checker<'a> {
             return None;
         }
         if let (CVal::Exact(x), CVal::Exact(y)) = (a, b) {
-            let r = match op {
-                BinOp::Add => rational::add(&x, &y),
-                BinOp::Sub => rational::sub(&x, &y),
-                BinOp::Mul => rational::mul(&x, &y),
-                _ => rational::div(&x, &y),
-            };
-            if let Some(r) = r {
+            if let Some(r) = exact_op(op, &x, &y) {
                 return Some(CVal::Exact(r));
             }
         }
@@ -361,10 +355,33 @@ impl<'a> Checker<'a> {
     }
 }
 
+/// Operands beyond this magnitude (numerator or denominator) are not combined exactly: with
+/// both operands below 2⁶², no intermediate of `Ratio<i128>` arithmetic can overflow or reach
+/// `i128::MIN` (whose negation would panic inside `num-rational`). The value becomes real.
+const EXACT_OPERAND: i128 = 1 << 62;
+
+fn small(x: &Q) -> bool {
+    x.numer().unsigned_abs() < EXACT_OPERAND as u128 && *x.denom() < EXACT_OPERAND && *x.denom() > 0
+}
+
+/// `x op y` exactly, `None` when an operand is too large (or the divisor is zero).
+pub fn exact_op(op: BinOp, x: &Q, y: &Q) -> Option<Q> {
+    if !small(x) || !small(y) {
+        return None;
+    }
+    match op {
+        BinOp::Add => rational::add(x, y),
+        BinOp::Sub => rational::sub(x, y),
+        BinOp::Mul => rational::mul(x, y),
+        BinOp::Div => rational::div(x, y),
+        BinOp::Pow => None,
+    }
+}
+
 /// `x^n` exactly, `None` on overflow.
 pub fn checked_pow(x: &Q, n: i32) -> Option<Q> {
     let mut base = if n < 0 {
-        rational::div(&rational::q(1), x)?
+        exact_op(BinOp::Div, &rational::q(1), x)?
     } else {
         *x
     };
@@ -372,11 +389,11 @@ pub fn checked_pow(x: &Q, n: i32) -> Option<Q> {
     let mut acc = rational::q(1);
     while k > 0 {
         if k & 1 == 1 {
-            acc = rational::mul(&acc, &base)?;
+            acc = exact_op(BinOp::Mul, &acc, &base)?;
         }
         k >>= 1;
         if k > 0 {
-            base = rational::mul(&base, &base)?;
+            base = exact_op(BinOp::Mul, &base, &base)?;
         }
     }
     Some(acc)

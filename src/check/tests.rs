@@ -196,3 +196,19 @@ fn negative_exponents_and_unary_minus() {
     assert_eq!(m.agents[0].umax, 0.5);
     assert_eq!(m.agents[0].sensing, 1.0);
 }
+
+#[test]
+fn huge_exact_values_fall_back_to_reals_without_panicking() {
+    // -2^126 / -0.5 would make num-rational negate i128::MIN.
+    let src = format!(
+        "let a = -85070591730234615865843651857942052864 / -0.5;\nlet b = -(a * 2) - 1;\n\
+         let c = 170141183460469231731687303715884105727 * 170141183460469231731687303715884105727;\n\
+         let d = 2^126 * -2;\n{BASE}\
+         agent p {{ start = (0, 0); sensing = 1; umax = abs(-d) + a + b + c; dynamics = u; task = true; }}"
+    );
+    let m = model(&src);
+    assert!(m.agents[0].umax.is_finite());
+    // T exact but with too large an operand: rejected as inexact, not a panic.
+    let t = BASE.replace("step = 3", "step = 2^70 * 2^70 / 2^139");
+    assert!(codes(&t).contains(&"E0305"));
+}
