@@ -401,6 +401,18 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
         format!("expected {}, found {found_text}", join_or(&list))
     };
     let mut d = Diagnostic::error("E0001", msg).at(found_span, "unexpected here");
+    let item_kw = lex::word_at(src, pos)
+        .is_some_and(|w| ["let", "workspace", "timing", "limits", "region", "agent"].contains(&w));
+    if expected.contains(&Expect::RBrace) && item_kw && pos > item_start {
+        if let Some(w) = lex::word_at(src, item_start) {
+            d = d
+                .with_label(
+                    Span::new(item_start, item_start + w.len()),
+                    format!("this `{w}` block is not closed"),
+                )
+                .with_help("add `}` at the end of the block");
+        }
+    }
     if expected.contains(&Expect::Formula) && found_text == "`=`" {
         d = d.with_help("`=` is not a formula operator; equality of positions is not supported");
     }

@@ -216,3 +216,44 @@ pub fn resync(src: &str, item_start: usize, err: usize) -> Option<usize> {
     }
     fallback
 }
+
+/// The end of the broken statement that starts at `start` (the error being at `err`), inside a
+/// block whose text ends at `end`: just after the first `;` at the statement's own brace depth
+/// after the error, just after a nested block that closes there, or at the `}` that closes the
+/// enclosing block. `None` when there is none before `end`.
+pub fn skip_statement(src: &str, start: usize, err: usize, end: usize) -> Option<usize> {
+    let b = src.as_bytes();
+    let end = end.min(b.len());
+    let mut i = start;
+    let mut depth: i64 = 0;
+    while i < end {
+        let c = b[i];
+        if c == b'/' && b.get(i + 1) == Some(&b'/') {
+            while i < end && b[i] != b'\n' {
+                i += 1;
+            }
+            continue;
+        }
+        if c == b'/' && b.get(i + 1) == Some(&b'*') {
+            let k = src.get(i + 2..)?.find("*/")?;
+            i = i + 2 + k + 2;
+            continue;
+        }
+        match c {
+            b'{' => depth += 1,
+            b'}' => {
+                depth -= 1;
+                if depth < 0 {
+                    return Some(i);
+                }
+                if depth == 0 && i >= err {
+                    return Some(i + 1);
+                }
+            }
+            b';' if depth == 0 && i >= err => return Some(i + 1),
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}

@@ -73,6 +73,12 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
                 }
             }
             Err(e) => {
+                if let Some(next) = recover_block(src, start, end, &mut diags) {
+                    if next > pos {
+                        pos = next;
+                        continue;
+                    }
+                }
                 let d = errors::syntax_error(src, pos, start, &e);
                 let err_pos = errors::error_pos(pos, &e);
                 diags.push(d);
@@ -84,6 +90,55 @@ pub fn parse(src: &str) -> (ast::File, Vec<Diagnostic>) {
         }
     }
     (file, diags)
+}
+
+/// Statement-level recovery in a broken `agent` or settings block starting at `start` (the
+/// item's text ends at `end`): parses the statements one by one, reports the error of each
+/// broken one and skips to the end of that statement. Returns the position after the item,
+/// or `None` when the block's head itself is broken (then the item is reported as a whole).
+fn recover_block(
+    src: &str,
+    start: usize,
+    end: usize,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<usize> {
+    let (head, stmt) = match lex::word_at(src, start)? {
+        "agent" => (Rule::agent_head, Rule::agent_stmt_one),
+        "workspace" | "timing" | "controller" | "limits" => (Rule::block_head, Rule::entry_one),
+        _ => return None,
+    };
+    let text = src.get(start..end)?;
+    let head_end = MitlsysParser::parse(head, text)
+        .ok()?
+        .last()
+        .map(|p| p.as_span().end())?;
+    let mut p = start + head_end;
+    let before = diags.len();
+    loop {
+        let rest = src.get(p..end)?;
+        match MitlsysParser::parse(stmt, rest) {
+            Ok(mut pairs) => {
+                let pair = pairs.next()?;
+                let next = p + pair.as_span().end();
+                if pair.as_rule() == Rule::rbrace {
+                    return (diags.len() > before).then_some(next);
+                }
+                if next <= p {
+                    return None;
+                }
+                p = next;
+            }
+            Err(e) => {
+                let stmt_start = p + lex::skip_trivia(rest);
+                diags.push(errors::syntax_error(src, p, start, &e));
+                let err = errors::error_pos(p, &e);
+                match lex::skip_statement(src, stmt_start, err, end) {
+                    Some(q) if q > p => p = q,
+                    _ => return Some(end),
+                }
+            }
+        }
+    }
 }
 
 /// Parses a standalone MITL formula (as given to `mitlc tba --formula`). Propositions are any

@@ -134,3 +134,25 @@ fn the_grammar_and_the_keyword_list_agree() {
         assert!(d.is_empty() && f.items.len() == 1, "{kw}2: {d:?}");
     }
 }
+
+#[test]
+fn recovery_inside_blocks_reports_every_broken_statement() {
+    let src = "workspace { bounds = [-10, 10] x [-10, 10]; hex_side = 1 foo = 2; }\n\
+               agent a {\n  start = (0, 0;\n  sensing = 18 umax = 3;\n  controller { Q = diag(1, 1; R = diag(1, 1); }\n  dynamics = -x + ;\n  task = F[0, 5] p &&;\n}\n\
+               agent b { start = (0, 0);\n\
+               agent c { start = (1, 0); umax = 2 }\n";
+    let (_, diags) = parse(src);
+    let lines: Vec<usize> = diags
+        .iter()
+        .map(|d| {
+            let at = d.primary.as_ref().map(|l| l.span.start).unwrap_or(0);
+            src[..at].matches('\n').count() + 1
+        })
+        .collect();
+    assert_eq!(lines, [1, 3, 4, 5, 6, 7, 10, 10], "{diags:#?}");
+    assert!(diags.iter().all(|d| d.code == "E0001"));
+    assert!(diags[6]
+        .secondary
+        .iter()
+        .any(|l| l.message.contains("not closed")));
+}
