@@ -531,7 +531,9 @@ impl<'a> Checker<'a> {
             .chain(self.let_items.iter().map(|l| l.name.name.as_str()))
             .chain(["x", "u", "rh", "pi"])
             .collect();
-        if let Some(s) = super::names::suggest(n, cands) {
+        if n == "y" {
+            d = d.with_help("the position is `x`; its components are `x.x` and `x.y`");
+        } else if let Some(s) = super::names::suggest(n, cands) {
             d = d.with_help(format!("did you mean `{s}`?"));
         }
         self.err(d);

@@ -15,8 +15,9 @@ pub fn distance(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
-/// The closest candidate within a distance of a third of the name's length (at least 1), ties
-/// broken by order of appearance.
+/// The closest candidate within a distance of a third of the name's length (at least 1, and
+/// less than the length, so a one-letter name gets no suggestion), ties broken by order of
+/// appearance.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let limit = (name.chars().count() / 3).max(1);
     let mut best: Option<(usize, &str)> = None;
@@ -25,7 +26,7 @@ pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
             continue;
         }
         let d = distance(&name.to_lowercase(), &c.to_lowercase());
-        if d <= limit && best.is_none_or(|(bd, _)| d < bd) {
+        if d <= limit && d < name.chars().count() && best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, c));
         }
     }
@@ -44,6 +45,7 @@ mod tests {
             Some("sensing")
         );
         assert_eq!(suggest("zzz", ["start", "sensing"]), None);
-        assert_eq!(suggest("Q", ["Q", "R"]), Some("R"));
+        assert_eq!(suggest("Q", ["Q", "R"]), None);
+        assert_eq!(suggest("umx", ["umax"]), Some("umax"));
     }
 }

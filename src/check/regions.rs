@@ -192,7 +192,7 @@ impl<'a> Checker<'a> {
             _ => {
                 self.err(
                     Diagnostic::error("E0319", "cell coordinates must be whole numbers")
-                        .at(p.span, "not an axial coordinate pair (q, r)")
+                        .at(p.span, "not an axial coordinate pair (q, r) of whole numbers below 2²⁸ in magnitude")
                         .with_note(
                             "`cells` takes axial coordinates; use `disk` or `box` for positions",
                         ),
