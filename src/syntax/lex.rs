@@ -24,6 +24,7 @@ const ITEM_KEYWORDS: [&str; 7] = [
 ];
 
 /// Rejects an unterminated block comment (E0002) and too deep nesting (E0008).
+#[allow(clippy::result_large_err)]
 pub fn prescan(src: &str) -> Result<(), Diagnostic> {
     let b = src.as_bytes();
     let mut i = 0;
@@ -119,7 +120,7 @@ pub fn skip_trivia(s: &str) -> usize {
             return i;
         }
         match b[i] {
-            b' ' | b'\t' | b'\r' | b'\n' => i += 1,
+            b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c => i += 1,
             b'/' if b.get(i + 1) == Some(&b'/') => {
                 while i < b.len() && b[i] != b'\n' {
                     i += 1;
@@ -214,4 +215,45 @@ pub fn resync(src: &str, item_start: usize, err: usize) -> Option<usize> {
         i += 1;
     }
     fallback
+}
+
+/// The end of the broken statement that starts at `start` (the error being at `err`), inside a
+/// block whose text ends at `end`: just after the first `;` at the statement's own brace depth
+/// after the error, just after a nested block that closes there, or at the `}` that closes the
+/// enclosing block. `None` when there is none before `end`.
+pub fn skip_statement(src: &str, start: usize, err: usize, end: usize) -> Option<usize> {
+    let b = src.as_bytes();
+    let end = end.min(b.len());
+    let mut i = start;
+    let mut depth: i64 = 0;
+    while i < end {
+        let c = b[i];
+        if c == b'/' && b.get(i + 1) == Some(&b'/') {
+            while i < end && b[i] != b'\n' {
+                i += 1;
+            }
+            continue;
+        }
+        if c == b'/' && b.get(i + 1) == Some(&b'*') {
+            let k = src.get(i + 2..)?.find("*/")?;
+            i = i + 2 + k + 2;
+            continue;
+        }
+        match c {
+            b'{' => depth += 1,
+            b'}' => {
+                depth -= 1;
+                if depth < 0 {
+                    return Some(i);
+                }
+                if depth == 0 && i >= err {
+                    return Some(i + 1);
+                }
+            }
+            b';' if depth == 0 && i >= err => return Some(i + 1),
+            _ => {}
+        }
+        i += 1;
+    }
+    None
 }
