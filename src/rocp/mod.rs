@@ -1,2 +1,22 @@
 //! The robust optimal control problem of Sec. IV-A (eq. 8), solved by sequential convex
-//! programming with clarabel (SEMANTICS §6).
+//! programming with clarabel (SEMANTICS §6). See `docs/rocp.md`.
+//!
+//! - [`problem`]: one instance ([`Problem`]) and its builder from the model ([`build`]);
+//! - [`discretize`]: RK4 with sensitivities, exact discretization of affine dynamics;
+//! - [`socp`]: the convex subproblem with a fixed sparsity pattern;
+//! - [`scp`]: the SCP loop ([`solve`]), its [`Outcome`] and the binding constraint;
+//! - [`closed_loop`]: the sampled-data NMPC of one agent ([`closed_loop()`]);
+//! - [`report`]: text report, JSON export, diagnostics.
+
+pub mod closed_loop;
+pub mod discretize;
+pub mod problem;
+pub mod report;
+pub mod scp;
+pub mod socp;
+
+pub use closed_loop::{closed_loop, ClosedLoop};
+pub use discretize::Discretization;
+pub use problem::{build, Link, Problem, SolverOptions, Tightening};
+pub use report::{explain_infeasible, instance_json, report_text};
+pub use scp::{solve, Binding, Evidence, Infeasibility, Outcome, Solution, Tightened};

@@ -1,0 +1,308 @@
+//! Discretization of `ẋ = f(x, x̄) + u` over one sampling period with the input held constant,
+//! with the sensitivities `∂x(h)/∂x(0)` and `∂x(h)/∂u`.
+//!
+//! Two methods (see `docs/rocp.md`):
+//! - RK4 on the state and its variational equations `Φ̇ = J Φ`, `Γ̇ = J Γ + I`, with a fixed
+//!   number of substeps per period (the state and sensitivities at the midpoint come for free
+//!   when the number of substeps is even);
+//! - the exact discretization of an affine `f(x) = J x + c` (J and c taken at the initial
+//!   state) by the matrix exponential of the augmented generator.
+
+use crate::dynamics::Coupling;
+use nalgebra::Matrix5;
+
+pub type M2 = [[f64; 2]; 2];
+
+pub const I2: M2 = [[1.0, 0.0], [0.0, 1.0]];
+
+/// How the ROCP discretizes the dynamics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Discretization {
+    /// RK4 with this many substeps per sampling period (rounded up to an even number ≥ 2).
+    Rk4 { substeps: u32 },
+    /// Exact discretization, valid when `f` is affine in `x`. The caller asserts affinity; the
+    /// Jacobian and offset are taken at the problem's initial state.
+    Affine,
+}
+
+/// The flow over one sampling period, linearized at its starting point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    pub x: [f64; 2],
+    pub a: M2,
+    pub b: M2,
+    /// State and sensitivities at the midpoint `h/2`.
+    pub x_mid: [f64; 2],
+    pub a_mid: M2,
+    pub b_mid: M2,
+}
+
+pub fn mat_mul(a: &M2, b: &M2) -> M2 {
+    let mut c = [[0.0; 2]; 2];
+    for (i, row) in c.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = a[i][0] * b[0][j] + a[i][1] * b[1][j];
+        }
+    }
+    c
+}
+
+pub fn mat_vec(a: &M2, x: [f64; 2]) -> [f64; 2] {
+    [
+        a[0][0] * x[0] + a[0][1] * x[1],
+        a[1][0] * x[0] + a[1][1] * x[1],
+    ]
+}
+
+fn axpy_v(x: [f64; 2], s: f64, d: [f64; 2]) -> [f64; 2] {
+    [x[0] + s * d[0], x[1] + s * d[1]]
+}
+
+fn axpy_m(x: &M2, s: f64, d: &M2) -> M2 {
+    [
+        [x[0][0] + s * d[0][0], x[0][1] + s * d[0][1]],
+        [x[1][0] + s * d[1][0], x[1][1] + s * d[1][1]],
+    ]
+}
+
+/// Even substep count ≥ 2.
+pub fn even_substeps(s: u32) -> u32 {
+    let s = s.max(2);
+    s + (s % 2)
+}
+
+type Deriv = ([f64; 2], M2, M2);
+
+fn deriv(f: &dyn Coupling, nbrs: &[[f64; 2]], x: [f64; 2], phi: &M2, gam: &M2, u: [f64; 2]) -> Deriv {
+    let fx = f.eval(x, nbrs);
+    let j = f.jacobian_x(x, nbrs);
+    let dphi = mat_mul(&j, phi);
+    let mut dgam = mat_mul(&j, gam);
+    dgam[0][0] += 1.0;
+    dgam[1][1] += 1.0;
+    ([fx[0] + u[0], fx[1] + u[1]], dphi, dgam)
+}
+
+/// RK4 flow with sensitivities over `h` in `substeps` (made even) steps.
+pub fn rk4_step(
+    f: &dyn Coupling,
+    nbrs: &[[f64; 2]],
+    x0: [f64; 2],
+    u: [f64; 2],
+    h: f64,
+    substeps: u32,
+) -> Step {
+    let s = even_substeps(substeps);
+    let dt = h / f64::from(s);
+    let (mut x, mut phi, mut gam) = (x0, I2, [[0.0; 2]; 2]);
+    let mut mid = (x0, I2, [[0.0; 2]; 2]);
+    for i in 0..s {
+        let k1 = deriv(f, nbrs, x, &phi, &gam, u);
+        let k2 = deriv(
+            f,
+            nbrs,
+            axpy_v(x, dt / 2.0, k1.0),
+            &axpy_m(&phi, dt / 2.0, &k1.1),
+            &axpy_m(&gam, dt / 2.0, &k1.2),
+            u,
+        );
+        let k3 = deriv(
+            f,
+            nbrs,
+            axpy_v(x, dt / 2.0, k2.0),
+            &axpy_m(&phi, dt / 2.0, &k2.1),
+            &axpy_m(&gam, dt / 2.0, &k2.2),
+            u,
+        );
+        let k4 = deriv(
+            f,
+            nbrs,
+            axpy_v(x, dt, k3.0),
+            &axpy_m(&phi, dt, &k3.1),
+            &axpy_m(&gam, dt, &k3.2),
+            u,
+        );
+        for c in 0..2 {
+            x[c] += dt / 6.0 * (k1.0[c] + 2.0 * k2.0[c] + 2.0 * k3.0[c] + k4.0[c]);
+            for d in 0..2 {
+                phi[c][d] += dt / 6.0 * (k1.1[c][d] + 2.0 * k2.1[c][d] + 2.0 * k3.1[c][d] + k4.1[c][d]);
+                gam[c][d] += dt / 6.0 * (k1.2[c][d] + 2.0 * k2.2[c][d] + 2.0 * k3.2[c][d] + k4.2[c][d]);
+            }
+        }
+        if i + 1 == s / 2 {
+            mid = (x, phi, gam);
+        }
+    }
+    Step {
+        x,
+        a: phi,
+        b: gam,
+        x_mid: mid.0,
+        a_mid: mid.1,
+        b_mid: mid.2,
+    }
+}
+
+/// RK4 state-only step of `ẋ = f(x, nbrs(t)) + u` over `dt` from time `t`, neighbours given as a
+/// function of time (used by the closed-loop simulation).
+pub fn rk4_plain(
+    f: &dyn Coupling,
+    nbrs: &dyn Fn(f64) -> Vec<[f64; 2]>,
+    t: f64,
+    x: [f64; 2],
+    u: [f64; 2],
+    dt: f64,
+) -> [f64; 2] {
+    let g = |t: f64, x: [f64; 2]| {
+        let n = nbrs(t);
+        let v = f.eval(x, &n);
+        [v[0] + u[0], v[1] + u[1]]
+    };
+    let k1 = g(t, x);
+    let k2 = g(t + dt / 2.0, axpy_v(x, dt / 2.0, k1));
+    let k3 = g(t + dt / 2.0, axpy_v(x, dt / 2.0, k2));
+    let k4 = g(t + dt, axpy_v(x, dt, k3));
+    [
+        x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+    ]
+}
+
+/// The exact discretization of `ẋ = J x + c + u` over `h` and `h/2`: `x(h) = A x + B u + d`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AffineMap {
+    pub a: M2,
+    pub b: M2,
+    pub d: [f64; 2],
+    pub a_mid: M2,
+    pub b_mid: M2,
+    pub d_mid: [f64; 2],
+}
+
+impl AffineMap {
+    /// `J` and `c = f(x_ref) − J x_ref` at `x_ref`.
+    pub fn new(f: &dyn Coupling, nbrs: &[[f64; 2]], x_ref: [f64; 2], h: f64) -> AffineMap {
+        let j = f.jacobian_x(x_ref, nbrs);
+        let fx = f.eval(x_ref, nbrs);
+        let jx = mat_vec(&j, x_ref);
+        let c = [fx[0] - jx[0], fx[1] - jx[1]];
+        let gen = |tau: f64| {
+            let mut m = Matrix5::<f64>::zeros();
+            for r in 0..2 {
+                for k in 0..2 {
+                    m[(r, k)] = j[r][k] * tau;
+                }
+                m[(r, 2 + r)] = tau;
+                m[(r, 4)] = c[r] * tau;
+            }
+            let e = m.exp();
+            let mut a = [[0.0; 2]; 2];
+            let mut b = [[0.0; 2]; 2];
+            let mut d = [0.0; 2];
+            for r in 0..2 {
+                for k in 0..2 {
+                    a[r][k] = e[(r, k)];
+                    b[r][k] = e[(r, 2 + k)];
+                }
+                d[r] = e[(r, 4)];
+            }
+            (a, b, d)
+        };
+        let (a, b, d) = gen(h);
+        let (a_mid, b_mid, d_mid) = gen(h / 2.0);
+        AffineMap {
+            a,
+            b,
+            d,
+            a_mid,
+            b_mid,
+            d_mid,
+        }
+    }
+
+    pub fn step(&self, x: [f64; 2], u: [f64; 2]) -> Step {
+        let ax = mat_vec(&self.a, x);
+        let bu = mat_vec(&self.b, u);
+        let axm = mat_vec(&self.a_mid, x);
+        let bum = mat_vec(&self.b_mid, u);
+        Step {
+            x: [ax[0] + bu[0] + self.d[0], ax[1] + bu[1] + self.d[1]],
+            a: self.a,
+            b: self.b,
+            x_mid: [
+                axm[0] + bum[0] + self.d_mid[0],
+                axm[1] + bum[1] + self.d_mid[1],
+            ],
+            a_mid: self.a_mid,
+            b_mid: self.b_mid,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Lin;
+    impl Coupling for Lin {
+        fn eval(&self, x: [f64; 2], _n: &[[f64; 2]]) -> [f64; 2] {
+            [-x[0] + 0.5 * x[1] + 1.0, -2.0 * x[1] - 0.3]
+        }
+        fn jacobian_x(&self, _x: [f64; 2], _n: &[[f64; 2]]) -> M2 {
+            [[-1.0, 0.5], [0.0, -2.0]]
+        }
+    }
+
+    #[test]
+    fn rk4_matches_the_exact_affine_map() {
+        let f = Lin;
+        let map = AffineMap::new(&f, &[], [0.0, 0.0], 0.25);
+        let x = [0.7, -1.2];
+        let u = [2.0, -0.5];
+        let e = map.step(x, u);
+        let r = rk4_step(&f, &[], x, u, 0.25, 16);
+        for c in 0..2 {
+            assert!((e.x[c] - r.x[c]).abs() < 1e-9);
+            assert!((e.x_mid[c] - r.x_mid[c]).abs() < 1e-9);
+            for d in 0..2 {
+                assert!((e.a[c][d] - r.a[c][d]).abs() < 1e-9);
+                assert!((e.b[c][d] - r.b[c][d]).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn sensitivities_match_finite_differences() {
+        struct Nl;
+        impl Coupling for Nl {
+            fn eval(&self, x: [f64; 2], _n: &[[f64; 2]]) -> [f64; 2] {
+                [-2.0 * x[0] - x[1].sin().powi(2), -2.0 * x[1] + (x[0] * x[1]).cos()]
+            }
+            fn jacobian_x(&self, x: [f64; 2], _n: &[[f64; 2]]) -> M2 {
+                let s = (x[0] * x[1]).sin();
+                [
+                    [-2.0, -2.0 * x[1].sin() * x[1].cos()],
+                    [-x[1] * s, -2.0 - x[0] * s],
+                ]
+            }
+        }
+        let f = Nl;
+        let x = [0.3, 1.1];
+        let u = [0.4, -0.2];
+        let base = rk4_step(&f, &[], x, u, 0.25, 8);
+        let d = 1e-6;
+        for k in 0..2 {
+            let mut xp = x;
+            xp[k] += d;
+            let mut up = u;
+            up[k] += d;
+            let sx = rk4_step(&f, &[], xp, u, 0.25, 8);
+            let su = rk4_step(&f, &[], x, up, 0.25, 8);
+            for r in 0..2 {
+                assert!(((sx.x[r] - base.x[r]) / d - base.a[r][k]).abs() < 1e-5);
+                assert!(((su.x[r] - base.x[r]) / d - base.b[r][k]).abs() < 1e-5);
+            }
+        }
+    }
+}

@@ -1,0 +1,738 @@
+//! Sequential convex programming for the ROCP (SEMANTICS §6), its outcome, and the
+//! identification of the binding constraint when it is infeasible.
+
+use super::discretize::{mat_vec, rk4_step, AffineMap, Discretization, Step};
+use super::problem::Problem;
+use super::socp::{assemble, Layout, Lin, Socp, SocpResult};
+use crate::dynamics::Coupling;
+use crate::geometry::{HalfPlane, Side};
+use serde::Serialize;
+
+/// A solution of the ROCP: the inputs `u_0..u_{N-1}` and the predicted states `x_0..x_N` (the
+/// nonlinear prediction of the discretized model from `x0`, not the SOCP's variables).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Solution {
+    pub inputs: Vec<[f64; 2]>,
+    pub states: Vec<[f64; 2]>,
+    /// Σ (eᵀQe + uᵀRu)·h + e_Nᵀ P e_N on the predicted states.
+    pub cost: f64,
+    /// SOCPs solved (accepted and rejected SCP steps).
+    pub iterations: u32,
+}
+
+/// Which tightened constraint a robust tightening empties.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Tightened {
+    /// The corridor: ρ is at least its Chebyshev radius (`margin`).
+    Corridor,
+    /// The terminal ball: ρ(T_z) ≥ ε (`margin`).
+    Terminal,
+    /// Connectivity with neighbour slot `slot`: ρ_c ≥ its radius (`margin`).
+    Connectivity { slot: usize },
+}
+
+/// The constraint that makes the ROCP infeasible, with its numbers.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Binding {
+    /// Feasible with a larger input bound; `needed` is the smallest bound found feasible
+    /// (bisection to a relative 1e-4, an upper estimate).
+    InputBound { needed: f64, umax: f64 },
+    /// Feasible without the corridor. `margin` is the smallest (tightened) corridor margin of
+    /// the closest trajectory found (negative: outside), at `sample` on `side`.
+    Corridor {
+        side: Side,
+        margin: f64,
+        sample: usize,
+    },
+    /// Feasible without connectivity to neighbour `slot`: the closest trajectory found reaches
+    /// `distance` from it at `sample`, the (tightened) radius is `radius`.
+    Connectivity {
+        slot: usize,
+        distance: f64,
+        radius: f64,
+        sample: usize,
+    },
+    /// None of the single relaxations above restores feasibility: the terminal ball (radius
+    /// `eps`, tightened) is not reached; the closest trajectory ends at `distance`.
+    Terminal { distance: f64, eps: f64 },
+    /// Feasible with ρ ≡ 0, or a tightened set is empty: `rho` at time offset `at` against the
+    /// size `margin` of the constraint it empties.
+    RobustTightening {
+        rho: f64,
+        at: f64,
+        margin: f64,
+        constraint: Tightened,
+    },
+}
+
+/// How infeasibility was established.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Evidence {
+    /// A tightened constraint set is empty (checked before solving).
+    EmptySet,
+    /// clarabel proved the SOCP primal infeasible (the constraint sets do not intersect).
+    PrimalInfeasible,
+    /// SCP converged with a nonzero dynamics slack.
+    Slack,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Infeasibility {
+    pub binding: Binding,
+    pub evidence: Evidence,
+    /// ℓ1 norm of the dynamics slack at convergence (0 unless `evidence` is `Slack`).
+    pub slack: f64,
+    pub iterations: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    Feasible(Solution),
+    Infeasible(Infeasibility),
+    /// clarabel did not solve a subproblem (`NumericalError`, `InsufficientProgress`,
+    /// `MaxIterations`, ...) or SCP hit a limit (`ScpMaxIterations`,
+    /// `ScpTrustRegionCollapsed`). Never a statement about feasibility.
+    SolverFailure { status: String, iterations: u32 },
+}
+
+impl Outcome {
+    pub fn is_feasible(&self) -> bool {
+        matches!(self, Outcome::Feasible(_))
+    }
+    pub fn solution(&self) -> Option<&Solution> {
+        match self {
+            Outcome::Feasible(s) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+/// The discretized model of a problem.
+pub(crate) struct Discrete<'a> {
+    p: &'a Problem,
+    f: &'a dyn Coupling,
+    affine: Option<AffineMap>,
+}
+
+impl<'a> Discrete<'a> {
+    pub(crate) fn new(p: &'a Problem, f: &'a dyn Coupling) -> Discrete<'a> {
+        let affine = match p.discretization {
+            Discretization::Affine => Some(AffineMap::new(f, &p.nbr_pos, p.x0, p.h)),
+            Discretization::Rk4 { .. } => None,
+        };
+        Discrete { p, f, affine }
+    }
+
+    fn step(&self, x: [f64; 2], u: [f64; 2]) -> Step {
+        match (&self.affine, self.p.discretization) {
+            (Some(m), _) => m.step(x, u),
+            (None, Discretization::Rk4 { substeps }) => {
+                rk4_step(self.f, &self.p.nbr_pos, x, u, self.p.h, substeps)
+            }
+            (None, Discretization::Affine) => {
+                rk4_step(self.f, &self.p.nbr_pos, x, u, self.p.h, 4)
+            }
+        }
+    }
+
+    /// States `x_0..x_N` from `x0` under `us`.
+    pub(crate) fn rollout(&self, us: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        let mut xs = Vec::with_capacity(us.len() + 1);
+        let mut x = self.p.x0;
+        xs.push(x);
+        for u in us {
+            x = self.step(x, *u).x;
+            xs.push(x);
+        }
+        xs
+    }
+
+    /// Linearizations along `xs` (`x_0..x_{N-1}` used) and `us`, and the nonlinear ℓ1 defect
+    /// `Σ ‖x_{k+1} − F(x_k, u_k)‖₁` plus the midpoint corridor violation.
+    fn linearize(&self, xs: &[[f64; 2]], us: &[[f64; 2]]) -> (Vec<Lin>, f64) {
+        let p = self.p;
+        let mut lins = Vec::with_capacity(us.len());
+        let mut defect = 0.0;
+        for k in 0..us.len() {
+            let s = self.step(xs[k], us[k]);
+            let ax = mat_vec(&s.a, xs[k]);
+            let bu = mat_vec(&s.b, us[k]);
+            let axm = mat_vec(&s.a_mid, xs[k]);
+            let bum = mat_vec(&s.b_mid, us[k]);
+            lins.push(Lin {
+                a: s.a,
+                b: s.b,
+                c: [s.x[0] - ax[0] - bu[0], s.x[1] - ax[1] - bu[1]],
+                a_mid: s.a_mid,
+                b_mid: s.b_mid,
+                c_mid: [s.x_mid[0] - axm[0] - bum[0], s.x_mid[1] - axm[1] - bum[1]],
+            });
+            defect += (xs[k + 1][0] - s.x[0]).abs() + (xs[k + 1][1] - s.x[1]).abs();
+            if p.midpoints {
+                defect += midpoint_violation(p, k, s.x_mid);
+            }
+        }
+        (lins, defect)
+    }
+}
+
+fn midpoint_violation(p: &Problem, k: usize, xm: [f64; 2]) -> f64 {
+    let mut v: f64 = 0.0;
+    for hp in &p.corridor.halfplanes {
+        v = v.max(-(hp.margin(xm) - p.rho[k + 1]));
+    }
+    v
+}
+
+/// The cost of a trajectory.
+pub fn cost_of(p: &Problem, xs: &[[f64; 2]], us: &[[f64; 2]]) -> f64 {
+    let mut j = 0.0;
+    for (k, u) in us.iter().enumerate() {
+        let e = [xs[k][0] - p.x_des[0], xs[k][1] - p.x_des[1]];
+        j += (p.q[0] * e[0] * e[0] + p.q[1] * e[1] * e[1] + p.r[0] * u[0] * u[0] + p.r[1] * u[1] * u[1])
+            * p.h;
+    }
+    if let Some(x) = xs.get(us.len()) {
+        let e = [x[0] - p.x_des[0], x[1] - p.x_des[1]];
+        j += p.p[0] * e[0] * e[0] + p.p[1] * e[1] * e[1];
+    }
+    j
+}
+
+fn norm(v: [f64; 2]) -> f64 {
+    v[0].hypot(v[1])
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    norm([a[0] - b[0], a[1] - b[1]])
+}
+
+/// The Chebyshev centre and radius of a polygon `{a_i·x ≤ b_i}` (‖a_i‖ = 1): the largest ball
+/// inside it. `None` when the polygon has fewer than three sides (unbounded).
+pub fn chebyshev(hps: &[HalfPlane]) -> Option<([f64; 2], f64)> {
+    let n = hps.len();
+    let mut best: Option<([f64; 2], f64)> = None;
+    for i in 0..n {
+        for j in i + 1..n {
+            for l in j + 1..n {
+                let rows = [hps[i], hps[j], hps[l]];
+                // [a0 a1 1] [cx cy r]ᵀ = b
+                let m = rows.map(|h| [h.a[0], h.a[1], 1.0, h.b]);
+                let det3 = |c: [[f64; 3]; 3]| {
+                    c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
+                        - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
+                        + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0])
+                };
+                let base = m.map(|r| [r[0], r[1], r[2]]);
+                let d = det3(base);
+                if d.abs() < 1e-12 {
+                    continue;
+                }
+                let mut sol = [0.0; 3];
+                for (col, s) in sol.iter_mut().enumerate() {
+                    let mut c = base;
+                    for r in 0..3 {
+                        c[r][col] = m[r][3];
+                    }
+                    *s = det3(c) / d;
+                }
+                let (cx, r) = ([sol[0], sol[1]], sol[2]);
+                let ok = hps.iter().all(|h| h.margin(cx) - r >= -1e-9);
+                if ok && best.is_none_or(|b| r > b.1) {
+                    best = Some((cx, r));
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Tightened sets that are empty before any solve.
+fn empty_tightened(p: &Problem) -> Option<Binding> {
+    let n = p.horizon;
+    if p.eps - p.rho[n] <= 0.0 {
+        return Some(Binding::RobustTightening {
+            rho: p.rho[n],
+            at: p.t_z(),
+            margin: p.eps,
+            constraint: Tightened::Terminal,
+        });
+    }
+    if let Some((_, rc)) = chebyshev(&p.corridor.halfplanes) {
+        for k in 1..=n {
+            if p.rho[k] >= rc {
+                return Some(Binding::RobustTightening {
+                    rho: p.rho[k],
+                    at: k as f64 * p.h,
+                    margin: rc,
+                    constraint: Tightened::Corridor,
+                });
+            }
+        }
+    }
+    for l in &p.links {
+        if l.radius - p.rho_c <= 0.0 {
+            return Some(Binding::RobustTightening {
+                rho: p.rho_c,
+                at: 0.0,
+                margin: l.radius,
+                constraint: Tightened::Connectivity { slot: l.slot },
+            });
+        }
+    }
+    None
+}
+
+/// The result of the SCP without diagnosis.
+pub(crate) enum Core {
+    Feasible(Solution),
+    Infeasible {
+        last_u: Vec<[f64; 2]>,
+        evidence: Evidence,
+        slack: f64,
+        iterations: u32,
+    },
+    Failure {
+        status: String,
+        iterations: u32,
+    },
+}
+
+fn lin_close(a: &[Lin], b: &[Lin]) -> bool {
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + x.abs().max(y.abs()));
+    a.iter().zip(b).all(|(l, m)| {
+        (0..2).all(|r| {
+            close(l.c[r], m.c[r])
+                && close(l.c_mid[r], m.c_mid[r])
+                && (0..2).all(|c| {
+                    close(l.a[r][c], m.a[r][c])
+                        && close(l.b[r][c], m.b[r][c])
+                        && close(l.a_mid[r][c], m.a_mid[r][c])
+                        && close(l.b_mid[r][c], m.b_mid[r][c])
+                })
+        })
+    })
+}
+
+fn clip(u: [f64; 2], umax: f64) -> [f64; 2] {
+    let n = norm(u);
+    if n > umax && n > 0.0 {
+        [u[0] * umax / n, u[1] * umax / n]
+    } else {
+        u
+    }
+}
+
+/// Scale of positions, for tolerances.
+fn scale(p: &Problem) -> f64 {
+    1.0 + dist(p.x0, p.x_des) + p.side
+}
+
+/// The ℓ1 slack weight (an exact penalty: larger than any multiplier of the linearized dynamics
+/// for the problems the tool meets; see `docs/rocp.md`).
+fn slack_weight(p: &Problem) -> f64 {
+    let t = p.t_z();
+    let qm = p.q[0].max(p.q[1]);
+    let pm = p.p[0].max(p.p[1]);
+    let rm = p.r[0].max(p.r[1]);
+    1e4 * (1.0 + qm * t + pm + rm * t) * scale(p)
+}
+
+pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Core {
+    let n = p.horizon;
+    let model = Discrete::new(p, f);
+    let lay = Layout::new(n, p.midpoints);
+    let lambda = slack_weight(p);
+    let sc = scale(p);
+    let tol_slack = 1e-6 * sc;
+    let tol_defect = 1e-7 * sc;
+    // Initial guess.
+    let (mut us, xs): (Vec<[f64; 2]>, Vec<[f64; 2]>) = match warm {
+        Some(w) if !w.is_empty() => {
+            let mut us: Vec<[f64; 2]> = (0..n)
+                .map(|k| {
+                    let u = w.get(k).or(w.last()).copied().unwrap_or([0.0; 2]);
+                    if u[0].is_finite() && u[1].is_finite() {
+                        clip(u, p.umax)
+                    } else {
+                        [0.0; 2]
+                    }
+                })
+                .collect();
+            us.truncate(n);
+            let xs = model.rollout(&us);
+            (us, xs)
+        }
+        _ => {
+            let xs: Vec<[f64; 2]> = (0..=n)
+                .map(|k| {
+                    let s = k as f64 / n as f64;
+                    [
+                        p.x0[0] + s * (p.x_des[0] - p.x0[0]),
+                        p.x0[1] + s * (p.x_des[1] - p.x0[1]),
+                    ]
+                })
+                .collect();
+            let us = (0..n)
+                .map(|k| {
+                    let fx = f.eval(xs[k], &p.nbr_pos);
+                    let u = [
+                        (xs[k + 1][0] - xs[k][0]) / p.h - fx[0],
+                        (xs[k + 1][1] - xs[k][1]) / p.h - fx[1],
+                    ];
+                    if u[0].is_finite() && u[1].is_finite() {
+                        clip(u, p.umax)
+                    } else {
+                        [0.0; 2]
+                    }
+                })
+                .collect();
+            (us, xs)
+        }
+    };
+    let (mut lins, mut defect) = model.linearize(&xs, &us);
+    let mut merit = cost_of(p, &xs, &us) + lambda * defect;
+    let mut delta = 2.0 * p.umax;
+    let mut socp = Socp::new(lambda);
+    let mut iterations = 0u32;
+    while iterations < p.solver.scp_max_iter {
+        iterations += 1;
+        let data = assemble(p, &lay, &lins, &us, delta);
+        let z = match socp.solve(p, &lay, data) {
+            SocpResult::Solved(z) => z,
+            SocpResult::PrimalInfeasible => {
+                return Core::Infeasible {
+                    last_u: us,
+                    evidence: Evidence::PrimalInfeasible,
+                    slack: 0.0,
+                    iterations,
+                }
+            }
+            SocpResult::Failed(status) => return Core::Failure { status, iterations },
+        };
+        if z.len() != lay.nvar || z.iter().any(|v| !v.is_finite()) {
+            return Core::Failure {
+                status: "NonFiniteSolution".into(),
+                iterations,
+            };
+        }
+        let nu: Vec<[f64; 2]> = (0..n).map(|k| [z[lay.u(k, 0)], z[lay.u(k, 1)]]).collect();
+        let mut nx = Vec::with_capacity(n + 1);
+        nx.push(p.x0);
+        for k in 1..=n {
+            nx.push([z[lay.x(k, 0)], z[lay.x(k, 1)]]);
+        }
+        let mut slack = 0.0;
+        for k in 0..n {
+            for c in 0..2 {
+                slack += z[lay.sp(k, c)].max(0.0) + z[lay.sn(k, c)].max(0.0);
+            }
+            if lay.mid {
+                slack += z[lay.sig(k)].max(0.0);
+            }
+        }
+        let jnew = cost_of(p, &nx, &nu);
+        let model_merit = jnew + lambda * slack;
+        let (nlins, ndefect) = model.linearize(&nx, &nu);
+        let new_merit = jnew + lambda * ndefect;
+        let pred = merit - model_merit;
+        let act = merit - new_merit;
+        let step = us
+            .iter()
+            .zip(&nu)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            .fold(0.0, f64::max);
+        let tiny = 1e-10 * (1.0 + merit.abs());
+        let ratio = if pred > tiny { act / pred } else { 1.0 };
+        if pred <= tiny || ratio >= 1e-4 {
+            let same = lin_close(&lins, &nlins);
+            let tr_inactive = step < 0.999 * delta;
+            us = nu;
+            lins = nlins;
+            defect = ndefect;
+            merit = new_merit;
+            let stationary = step <= p.solver.scp_tol || (same && tr_inactive) || pred <= tiny;
+            if stationary && slack <= tol_slack && defect <= tol_defect {
+                let states = model.rollout(&us);
+                let cost = cost_of(p, &states, &us);
+                return Core::Feasible(Solution {
+                    inputs: us,
+                    states,
+                    cost,
+                    iterations,
+                });
+            }
+            if stationary && slack > tol_slack {
+                return Core::Infeasible {
+                    last_u: us,
+                    evidence: Evidence::Slack,
+                    slack,
+                    iterations,
+                };
+            }
+            if ratio > 0.75 {
+                delta = (2.0 * delta).min(2.0 * p.umax);
+            } else if ratio < 0.25 {
+                delta /= 2.0;
+            }
+        } else {
+            delta /= 2.0;
+        }
+        if delta < 1e-9 * p.umax {
+            return Core::Failure {
+                status: "ScpTrustRegionCollapsed".into(),
+                iterations,
+            };
+        }
+    }
+    Core::Failure {
+        status: "ScpMaxIterations".into(),
+        iterations,
+    }
+}
+
+/// Largest violation of the rollout against the problem's constraints (≤ 0 when satisfied),
+/// checked at the samples and, with midpoints, at the predicted midpoints.
+pub(crate) fn violation(p: &Problem, xs: &[[f64; 2]], us: &[[f64; 2]]) -> f64 {
+    let mut v = f64::NEG_INFINITY;
+    for u in us {
+        v = v.max(norm(*u) - p.umax);
+    }
+    for (k, x) in xs.iter().enumerate().skip(1) {
+        for hp in &p.corridor.halfplanes {
+            v = v.max(-(hp.margin(*x) - p.rho[k]));
+        }
+        for l in &p.links {
+            v = v.max(dist(*x, p.nbr_pos[l.slot]) - (l.radius - p.rho_c));
+        }
+    }
+    if let Some(x) = xs.last() {
+        v = v.max(dist(*x, p.x_des) - (p.eps - p.rho[p.horizon]));
+    }
+    v
+}
+
+/// Solves the ROCP by SCP from `warm` (inputs; shifted previous solution) or a straight-line
+/// guess.
+pub fn solve(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Outcome {
+    if let Err(d) = p.validate() {
+        return Outcome::SolverFailure {
+            status: format!("InvalidProblem: {}", d.message),
+            iterations: 0,
+        };
+    }
+    if let Some(binding) = empty_tightened(p) {
+        return Outcome::Infeasible(Infeasibility {
+            binding,
+            evidence: Evidence::EmptySet,
+            slack: 0.0,
+            iterations: 0,
+        });
+    }
+    match run(p, f, warm) {
+        Core::Feasible(s) => checked(p, f, s),
+        Core::Failure { status, iterations } => Outcome::SolverFailure { status, iterations },
+        Core::Infeasible {
+            last_u,
+            evidence,
+            slack,
+            iterations,
+        } => Outcome::Infeasible(Infeasibility {
+            binding: diagnose(p, f, &last_u),
+            evidence,
+            slack,
+            iterations,
+        }),
+    }
+}
+
+/// A feasible SCP result whose nonlinear prediction violates a constraint by more than the
+/// tolerance is reported as a solver failure, never as feasible.
+fn checked(p: &Problem, f: &dyn Coupling, s: Solution) -> Outcome {
+    let _ = f;
+    let v = violation(p, &s.states, &s.inputs);
+    if v > 1e-6 * scale(p) {
+        return Outcome::SolverFailure {
+            status: format!("PredictionViolatesConstraints({v:.3e})"),
+            iterations: s.iterations,
+        };
+    }
+    Outcome::Feasible(s)
+}
+
+fn feasible(p: &Problem, f: &dyn Coupling, warm: &[[f64; 2]]) -> Option<Solution> {
+    if empty_tightened(p).is_some() {
+        return None;
+    }
+    match run(p, f, Some(warm)) {
+        Core::Feasible(s) if violation(p, &s.states, &s.inputs) <= 1e-6 * scale(p) => Some(s),
+        _ => None,
+    }
+}
+
+/// Deletion-based identification of the binding constraint (see `docs/rocp.md`).
+fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
+    let model = Discrete::new(p, f);
+    let last_x = model.rollout(last_u);
+    let robust = p.rho.iter().any(|r| *r > 0.0) || p.rho_c > 0.0;
+    // 1. Is it the tightening?
+    if robust {
+        let mut nominal = p.clone();
+        nominal.rho.iter_mut().for_each(|r| *r = 0.0);
+        nominal.rho_c = 0.0;
+        if feasible(&nominal, f, last_u).is_some() {
+            let rc = chebyshev(&p.corridor.halfplanes).map_or(f64::INFINITY, |c| c.1);
+            let mut corr = p.clone();
+            let keep = p.rho[p.horizon];
+            corr.rho.iter_mut().for_each(|r| *r = 0.0);
+            corr.rho[p.horizon] = keep;
+            let (k, rmax) = p
+                .rho
+                .iter()
+                .enumerate()
+                .skip(1)
+                .fold((0, 0.0), |b, (k, r)| if *r > b.1 { (k, *r) } else { b });
+            if p.rho[1..].iter().any(|r| *r > 0.0) && feasible(&corr, f, last_u).is_some() {
+                return Binding::RobustTightening {
+                    rho: rmax,
+                    at: k as f64 * p.h,
+                    margin: rc,
+                    constraint: Tightened::Corridor,
+                };
+            }
+            let mut conn = p.clone();
+            conn.rho_c = 0.0;
+            if p.rho_c > 0.0 && !p.links.is_empty() && feasible(&conn, f, last_u).is_some() {
+                let (slot, radius) = connectivity_worst(p, &last_x);
+                return Binding::RobustTightening {
+                    rho: p.rho_c,
+                    at: 0.0,
+                    margin: radius,
+                    constraint: Tightened::Connectivity { slot },
+                };
+            }
+            return Binding::RobustTightening {
+                rho: p.rho[p.horizon],
+                at: p.t_z(),
+                margin: p.eps,
+                constraint: Tightened::Terminal,
+            };
+        }
+    }
+    // 2. Single relaxations of the (tightened) problem, in a fixed order.
+    let mut no_corr = p.clone();
+    no_corr.corridor.halfplanes.clear();
+    no_corr.midpoints = false;
+    if !p.corridor.halfplanes.is_empty() {
+        if let Some(s) = feasible(&no_corr, f, last_u) {
+            let (mut side, mut margin, mut sample) = corridor_worst(p, &last_x);
+            if margin >= 0.0 {
+                (side, margin, sample) = corridor_worst(p, &s.states);
+            }
+            return Binding::Corridor {
+                side,
+                margin,
+                sample,
+            };
+        }
+    }
+    if !p.links.is_empty() {
+        let mut no_conn = p.clone();
+        no_conn.links.clear();
+        if let Some(s) = feasible(&no_conn, f, last_u) {
+            let mut w = connectivity_violation(p, &last_x);
+            if w.1 <= w.2 {
+                w = connectivity_violation(p, &s.states);
+            }
+            return Binding::Connectivity {
+                slot: w.0,
+                distance: w.1,
+                radius: w.2,
+                sample: w.3,
+            };
+        }
+    }
+    // Input bound: a much larger bound, then bisection.
+    let reach = dist(p.x0, p.x_des) + p.side;
+    let drift = last_x
+        .iter()
+        .map(|x| norm(f.eval(*x, &p.nbr_pos)))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let big = 100.0 * (p.umax + reach / p.t_z() + drift);
+    let with_umax = |u: f64| {
+        let mut q = p.clone();
+        q.umax = u;
+        q
+    };
+    if let Some(mut best) = feasible(&with_umax(big), f, last_u) {
+        let (mut lo, mut hi) = (p.umax, big);
+        let mut solves = 0;
+        while hi - lo > 1e-4 * hi && solves < 40 {
+            solves += 1;
+            let mid = if hi / lo > 4.0 {
+                (lo * hi).sqrt()
+            } else {
+                0.5 * (lo + hi)
+            };
+            match feasible(&with_umax(mid), f, &best.inputs) {
+                Some(s) => {
+                    hi = mid;
+                    best = s;
+                }
+                None => lo = mid,
+            }
+        }
+        return Binding::InputBound {
+            needed: hi,
+            umax: p.umax,
+        };
+    }
+    Binding::Terminal {
+        distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
+        eps: p.eps - p.rho[p.horizon],
+    }
+}
+
+/// Smallest tightened corridor margin over the samples 1..=N: (side, margin, sample).
+fn corridor_worst(p: &Problem, xs: &[[f64; 2]]) -> (Side, f64, usize) {
+    let mut best = (Side::Back, f64::INFINITY, 0);
+    for (k, x) in xs.iter().enumerate().skip(1) {
+        for hp in &p.corridor.halfplanes {
+            let m = hp.margin(*x) - p.rho.get(k).copied().unwrap_or(0.0);
+            if m < best.1 {
+                best = (hp.side, m, k);
+            }
+        }
+    }
+    best
+}
+
+/// Largest excess of distance over tightened radius: (slot, distance, radius, sample).
+fn connectivity_violation(p: &Problem, xs: &[[f64; 2]]) -> (usize, f64, f64, usize) {
+    let mut best = (0, f64::NEG_INFINITY, 0.0, 0);
+    let mut excess = f64::NEG_INFINITY;
+    for (k, x) in xs.iter().enumerate().skip(1) {
+        for l in &p.links {
+            let d = dist(*x, p.nbr_pos[l.slot]);
+            let r = l.radius - p.rho_c;
+            if d - r > excess {
+                excess = d - r;
+                best = (l.slot, d, r, k);
+            }
+        }
+    }
+    best
+}
+
+/// The link with the smallest radius: (slot, radius).
+fn connectivity_worst(p: &Problem, _xs: &[[f64; 2]]) -> (usize, f64) {
+    p.links
+        .iter()
+        .map(|l| (l.slot, l.radius))
+        .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b })
+}

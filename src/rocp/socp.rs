@@ -1,0 +1,324 @@
+//! The convex subproblem of one SCP iteration as a clarabel SOCP with a fixed sparsity pattern.
+//!
+//! Variables `z = [u_0..u_{N-1}, x_1..x_N, s⁺_0..s⁺_{N-1}, s⁻_0..s⁻_{N-1}, σ_0..σ_{N-1}]`
+//! (σ only with midpoints). Constraints, in cone order:
+//! 1. zero cone: linearized dynamics `x_{k+1} = A_k x_k + B_k u_k + c_k + s⁺_k − s⁻_k`;
+//! 2. nonnegative: trust region `|u_k − ū_k|_∞ ≤ Δ`, `s⁺, s⁻ ≥ 0`, corridor at the samples
+//!    `a·x_k ≤ b − ρ(k)` (k = 1..N), corridor at the linearized midpoints
+//!    `a·x_{k+½} − σ_k ≤ b − ρ(k+1)` and `σ ≥ 0`;
+//! 3. second-order cones: `‖u_k‖ ≤ u_max`, `‖x_k − x_j‖ ≤ r_j − ρ_c` (k = 1..N, every link),
+//!    `‖x_N − x_des‖ ≤ ε − ρ(N)`.
+//!
+//! The pattern depends only on N, the number of half-planes and links and the midpoint flag,
+//! so successive iterations only rewrite the values of `A` and `b` (`update_A`, `update_b`).
+
+use super::discretize::M2;
+use super::problem::Problem;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// The linearization of one sampling period: `x_{k+1} ≈ a x_k + b u_k + c`, and likewise at the
+/// midpoint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lin {
+    pub a: M2,
+    pub b: M2,
+    pub c: [f64; 2],
+    pub a_mid: M2,
+    pub b_mid: M2,
+    pub c_mid: [f64; 2],
+}
+
+/// Index map of the variables.
+#[derive(Clone, Copy, Debug)]
+pub struct Layout {
+    pub n: usize,
+    pub mid: bool,
+    pub nvar: usize,
+}
+
+impl Layout {
+    pub fn new(n: usize, mid: bool) -> Layout {
+        Layout {
+            n,
+            mid,
+            nvar: 8 * n + if mid { n } else { 0 },
+        }
+    }
+    pub fn u(&self, k: usize, c: usize) -> usize {
+        2 * k + c
+    }
+    /// `k` in 1..=N.
+    pub fn x(&self, k: usize, c: usize) -> usize {
+        2 * self.n + 2 * (k - 1) + c
+    }
+    pub fn sp(&self, k: usize, c: usize) -> usize {
+        4 * self.n + 2 * k + c
+    }
+    pub fn sn(&self, k: usize, c: usize) -> usize {
+        6 * self.n + 2 * k + c
+    }
+    pub fn sig(&self, k: usize) -> usize {
+        8 * self.n + k
+    }
+}
+
+/// The data of one subproblem.
+pub struct Data {
+    /// `(row, col, value)`, in a fixed order with a fixed set of positions.
+    pub trip: Vec<(usize, usize, f64)>,
+    pub b: Vec<f64>,
+    pub cones: Vec<SupportedConeT<f64>>,
+    pub nrows: usize,
+}
+
+/// Assembles the constraints around the guess `(ubar, Δ)` with the linearizations `lin`.
+pub fn assemble(p: &Problem, lay: &Layout, lin: &[Lin], ubar: &[[f64; 2]], delta: f64) -> Data {
+    let n = lay.n;
+    let mut trip = Vec::with_capacity(32 * n);
+    let mut b = Vec::new();
+    let mut row = 0usize;
+    // 1. dynamics
+    for k in 0..n {
+        let l = &lin[k];
+        for r in 0..2 {
+            trip.push((row, lay.x(k + 1, r), 1.0));
+            let mut rhs = l.c[r];
+            for c in 0..2 {
+                if k >= 1 {
+                    trip.push((row, lay.x(k, c), -l.a[r][c]));
+                } else {
+                    rhs += l.a[r][c] * p.x0[c];
+                }
+                trip.push((row, lay.u(k, c), -l.b[r][c]));
+            }
+            trip.push((row, lay.sp(k, r), -1.0));
+            trip.push((row, lay.sn(k, r), 1.0));
+            b.push(rhs);
+            row += 1;
+        }
+    }
+    let n_eq = row;
+    // 2. nonnegative orthant
+    for k in 0..n {
+        for c in 0..2 {
+            trip.push((row, lay.u(k, c), 1.0));
+            b.push(ubar[k][c] + delta);
+            row += 1;
+            trip.push((row, lay.u(k, c), -1.0));
+            b.push(delta - ubar[k][c]);
+            row += 1;
+        }
+    }
+    for k in 0..n {
+        for c in 0..2 {
+            trip.push((row, lay.sp(k, c), -1.0));
+            b.push(0.0);
+            row += 1;
+            trip.push((row, lay.sn(k, c), -1.0));
+            b.push(0.0);
+            row += 1;
+        }
+    }
+    for k in 1..=n {
+        for hp in &p.corridor.halfplanes {
+            trip.push((row, lay.x(k, 0), hp.a[0]));
+            trip.push((row, lay.x(k, 1), hp.a[1]));
+            b.push(hp.b - p.rho[k]);
+            row += 1;
+        }
+    }
+    if lay.mid {
+        for k in 0..n {
+            let l = &lin[k];
+            for hp in &p.corridor.halfplanes {
+                // a·(A_m x_k + B_m u_k + c_m) − σ_k ≤ b − ρ(k+1)
+                let ax = [
+                    hp.a[0] * l.a_mid[0][0] + hp.a[1] * l.a_mid[1][0],
+                    hp.a[0] * l.a_mid[0][1] + hp.a[1] * l.a_mid[1][1],
+                ];
+                let bu = [
+                    hp.a[0] * l.b_mid[0][0] + hp.a[1] * l.b_mid[1][0],
+                    hp.a[0] * l.b_mid[0][1] + hp.a[1] * l.b_mid[1][1],
+                ];
+                let mut rhs = hp.b - p.rho[k + 1] - (hp.a[0] * l.c_mid[0] + hp.a[1] * l.c_mid[1]);
+                for c in 0..2 {
+                    if k >= 1 {
+                        trip.push((row, lay.x(k, c), ax[c]));
+                    } else {
+                        rhs -= ax[c] * p.x0[c];
+                    }
+                    trip.push((row, lay.u(k, c), bu[c]));
+                }
+                trip.push((row, lay.sig(k), -1.0));
+                b.push(rhs);
+                row += 1;
+            }
+        }
+        for k in 0..n {
+            trip.push((row, lay.sig(k), -1.0));
+            b.push(0.0);
+            row += 1;
+        }
+    }
+    let n_nn = row - n_eq;
+    // 3. second-order cones
+    let mut cones = vec![
+        SupportedConeT::ZeroConeT(n_eq),
+        SupportedConeT::NonnegativeConeT(n_nn),
+    ];
+    for k in 0..n {
+        b.push(p.umax);
+        for c in 0..2 {
+            trip.push((row + 1 + c, lay.u(k, c), -1.0));
+            b.push(0.0);
+        }
+        row += 3;
+        cones.push(SupportedConeT::SecondOrderConeT(3));
+    }
+    for k in 1..=n {
+        for l in &p.links {
+            let xj = p.nbr_pos[l.slot];
+            b.push(l.radius - p.rho_c);
+            for c in 0..2 {
+                trip.push((row + 1 + c, lay.x(k, c), -1.0));
+                b.push(-xj[c]);
+            }
+            row += 3;
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+    }
+    b.push(p.eps - p.rho[n]);
+    for c in 0..2 {
+        trip.push((row + 1 + c, lay.x(n, c), -1.0));
+        b.push(-p.x_des[c]);
+    }
+    row += 3;
+    cones.push(SupportedConeT::SecondOrderConeT(3));
+    Data {
+        trip,
+        b,
+        cones,
+        nrows: row,
+    }
+}
+
+/// CSC from triplets with distinct positions; the order of `nzval` is by (column, row), so it
+/// is the same for every call with the same set of positions.
+fn csc(nrows: usize, ncols: usize, trip: &[(usize, usize, f64)]) -> CscMatrix<f64> {
+    let mut t: Vec<(usize, usize, f64)> = trip.iter().map(|&(r, c, v)| (c, r, v)).collect();
+    t.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    let mut colptr = vec![0usize; ncols + 1];
+    for &(c, _, _) in &t {
+        colptr[c + 1] += 1;
+    }
+    for c in 0..ncols {
+        colptr[c + 1] += colptr[c];
+    }
+    let rowval = t.iter().map(|x| x.1).collect();
+    let nzval = t.iter().map(|x| x.2).collect();
+    CscMatrix::new(nrows, ncols, colptr, rowval, nzval)
+}
+
+/// The quadratic cost `½ zᵀ P z + qᵀ z` (up to a constant) with the slack weight `lambda`.
+fn cost(p: &Problem, lay: &Layout, lambda: f64) -> (CscMatrix<f64>, Vec<f64>) {
+    let n = lay.n;
+    let mut trip = Vec::new();
+    let mut q = vec![0.0; lay.nvar];
+    for k in 0..n {
+        for c in 0..2 {
+            trip.push((lay.u(k, c), lay.u(k, c), 2.0 * p.r[c] * p.h));
+        }
+    }
+    for k in 1..=n {
+        for c in 0..2 {
+            let w = if k < n { p.q[c] * p.h } else { p.p[c] };
+            trip.push((lay.x(k, c), lay.x(k, c), 2.0 * w));
+            q[lay.x(k, c)] = -2.0 * w * p.x_des[c];
+        }
+    }
+    for k in 0..n {
+        for c in 0..2 {
+            q[lay.sp(k, c)] = lambda;
+            q[lay.sn(k, c)] = lambda;
+        }
+        if lay.mid {
+            q[lay.sig(k)] = lambda;
+        }
+    }
+    (csc(lay.nvar, lay.nvar, &trip), q)
+}
+
+/// The result of one SOCP.
+pub enum SocpResult {
+    Solved(Vec<f64>),
+    PrimalInfeasible,
+    Failed(String),
+}
+
+/// A clarabel solver kept across SCP iterations (the pattern is fixed).
+pub struct Socp {
+    solver: Option<DefaultSolver<f64>>,
+    /// Set when clarabel refused a data update; every later iteration rebuilds.
+    rebuild: bool,
+    lambda: f64,
+}
+
+impl Socp {
+    pub fn new(lambda: f64) -> Socp {
+        Socp {
+            solver: None,
+            rebuild: false,
+            lambda,
+        }
+    }
+
+    pub fn solve(&mut self, p: &Problem, lay: &Layout, data: Data) -> SocpResult {
+        let a = csc(data.nrows, lay.nvar, &data.trip);
+        let mut reused = false;
+        if !self.rebuild {
+            if let Some(s) = self.solver.as_mut() {
+                if s.update_A(&a.nzval).is_ok() && s.update_b(&data.b).is_ok() {
+                    reused = true;
+                } else {
+                    self.rebuild = true;
+                }
+            }
+        }
+        if !reused {
+            let (pm, q) = cost(p, lay, self.lambda);
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                .max_iter(p.solver.max_iter)
+                .tol_feas(p.solver.tol_feas)
+                .tol_gap_abs(p.solver.tol_gap)
+                .tol_gap_rel(p.solver.tol_gap)
+                .presolve_enable(false)
+                .input_sparse_dropzeros(false)
+                .build();
+            let settings = match settings {
+                Ok(s) => s,
+                Err(e) => return SocpResult::Failed(format!("SettingsError: {e}")),
+            };
+            match DefaultSolver::new(&pm, &q, &a, &data.b, &data.cones, settings) {
+                Ok(s) => self.solver = Some(s),
+                Err(e) => return SocpResult::Failed(format!("SetupError: {e}")),
+            }
+        }
+        let Some(s) = self.solver.as_mut() else {
+            return SocpResult::Failed("SetupError".into());
+        };
+        s.solve();
+        match s.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                SocpResult::Solved(s.solution.x.clone())
+            }
+            // Only a full-accuracy certificate counts as infeasibility; a reduced-accuracy one
+            // is reported as a solver failure.
+            SolverStatus::PrimalInfeasible => SocpResult::PrimalInfeasible,
+            st => SocpResult::Failed(format!("{st:?}")),
+        }
+    }
+}
