@@ -71,7 +71,8 @@ pub enum Binding {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Evidence {
-    /// A tightened constraint set is empty (checked before solving).
+    /// A constraint set is empty (checked before solving): a set emptied by the tightening, or
+    /// the terminal ball outside a connectivity ball.
     EmptySet,
     /// clarabel proved the SOCP primal infeasible (the constraint sets do not intersect).
     PrimalInfeasible,
@@ -251,8 +252,8 @@ pub fn chebyshev(hps: &[HalfPlane]) -> Option<([f64; 2], f64)> {
     best
 }
 
-/// Tightened sets that are empty before any solve.
-fn empty_tightened(p: &Problem) -> Option<Binding> {
+/// Constraint sets that are empty before any solve.
+fn empty_sets(p: &Problem) -> Option<Binding> {
     let n = p.horizon;
     if p.eps - p.rho[n] <= 0.0 {
         return Some(Binding::RobustTightening {
@@ -272,6 +273,20 @@ fn empty_tightened(p: &Problem) -> Option<Binding> {
                     constraint: Tightened::Corridor,
                 });
             }
+        }
+    }
+    // The terminal ball outside a connectivity ball: the distance at the last sample is at
+    // least ‖x_des − x_j‖ − (ε − ρ(T_z)).
+    for l in &p.links {
+        let d = dist(p.x_des, p.nbr_pos[l.slot]) - (p.eps - p.rho[n]);
+        let r = l.radius - p.rho_c;
+        if r > 0.0 && d > r {
+            return Some(Binding::Connectivity {
+                slot: l.slot,
+                distance: d,
+                radius: r,
+                sample: n,
+            });
         }
     }
     for l in &p.links {
@@ -332,28 +347,153 @@ fn scale(p: &Problem) -> f64 {
     1.0 + dist(p.x0, p.x_des) + p.side
 }
 
-/// The ℓ1 slack weight (an exact penalty: larger than any multiplier of the linearized dynamics
-/// for the problems the tool meets; see `docs/rocp.md`).
-fn slack_weight(p: &Problem) -> f64 {
+/// The largest ℓ1 slack weight λ_max: the exact-penalty weight at which a remaining slack is
+/// taken as infeasibility (see `docs/rocp.md`). `u_typ` is a typical input size.
+fn slack_weight_max(p: &Problem, u_typ: f64) -> f64 {
     let t = p.t_z();
     let qm = p.q[0].max(p.q[1]);
     let pm = p.p[0].max(p.p[1]);
     let rm = p.r[0].max(p.r[1]);
-    1e4 * (1.0 + qm * t + pm + rm * t) * scale(p)
+    1e4 * (1.0 + qm * t + pm + rm * t) * scale(p) * (1.0 + u_typ)
+}
+
+/// One solved subproblem.
+struct Candidate {
+    us: Vec<[f64; 2]>,
+    xs: Vec<[f64; 2]>,
+    /// ℓ1 dynamics slack plus midpoint slack.
+    slack: f64,
+    /// `J + λ (slack + trust-region excess)`.
+    model_merit: f64,
+    /// Largest multiplier of the linearized dynamics.
+    nu: f64,
+    lins: Vec<Lin>,
+    defect: f64,
+    viol: f64,
+    merit: f64,
+}
+
+enum Sub {
+    Ok(Candidate),
+    Stop(Core),
+}
+
+fn trace(msg: impl FnOnce() -> String) {
+    if std::env::var_os("ROCP_TRACE").is_some() {
+        eprintln!("{}", msg());
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn subproblem(
+    p: &Problem,
+    model: &Discrete,
+    lay: &Layout,
+    socp: &mut Socp,
+    lins: &[Lin],
+    us: &[[f64; 2]],
+    xs: &[[f64; 2]],
+    delta: (f64, f64),
+    lambda: f64,
+    iterations: u32,
+) -> Sub {
+    let n = lay.n;
+    let data = assemble(p, lay, lins, us, xs, delta);
+    let (z, nu_max) = match socp.solve(p, lay, data) {
+        SocpResult::Solved(z, nu) => (z, nu),
+        SocpResult::PrimalInfeasible => {
+            trace(|| format!("it {iterations} primal infeasible"));
+            return Sub::Stop(Core::Infeasible {
+                last_u: us.to_vec(),
+                evidence: Evidence::PrimalInfeasible,
+                slack: 0.0,
+                iterations,
+            });
+        }
+        SocpResult::Failed(status) => {
+            trace(|| format!("it {iterations} failed {status}"));
+            return Sub::Stop(Core::Failure { status, iterations });
+        }
+    };
+    if z.len() != lay.nvar || z.iter().any(|v| !v.is_finite()) {
+        return Sub::Stop(Core::Failure {
+            status: "NonFiniteSolution".into(),
+            iterations,
+        });
+    }
+    let nu: Vec<[f64; 2]> = (0..n).map(|k| [z[lay.u(k, 0)], z[lay.u(k, 1)]]).collect();
+    let mut nx = Vec::with_capacity(n + 1);
+    nx.push(p.x0);
+    for k in 1..=n {
+        nx.push([z[lay.x(k, 0)], z[lay.x(k, 1)]]);
+    }
+    let mut slack = 0.0;
+    let mut wsum = 0.0;
+    for k in 0..n {
+        for c in 0..2 {
+            slack += z[lay.sp(k, c)].max(0.0) + z[lay.sn(k, c)].max(0.0);
+        }
+        if lay.mid {
+            slack += z[lay.sig(k)].max(0.0);
+        }
+        wsum += z[lay.w(k)].max(0.0);
+    }
+    let j = cost_of(p, &nx, &nu);
+    let (nlins, defect) = model.linearize(&nx, &nu);
+    let viol = state_violation(p, &nx);
+    Sub::Ok(Candidate {
+        nu: nu_max,
+        model_merit: j + lambda * (slack + wsum),
+        merit: j + lambda * (defect + viol),
+        us: nu,
+        xs: nx,
+        slack,
+        lins: nlins,
+        defect,
+        viol,
+    })
+}
+
+/// The linearizations `lins` with their offsets moved by the linearization residual at the
+/// candidate (a second-order correction: the corrected subproblem meets the nonlinear dynamics
+/// at the candidate).
+fn corrected(model: &Discrete, lins: &[Lin], c: &Candidate) -> Vec<Lin> {
+    lins.iter()
+        .enumerate()
+        .map(|(k, l)| {
+            let s = model.step(c.xs[k], c.us[k]);
+            let ax = mat_vec(&l.a, c.xs[k]);
+            let bu = mat_vec(&l.b, c.us[k]);
+            let axm = mat_vec(&l.a_mid, c.xs[k]);
+            let bum = mat_vec(&l.b_mid, c.us[k]);
+            let mut m = *l;
+            for r in 0..2 {
+                m.c[r] = s.x[r] - ax[r] - bu[r];
+                m.c_mid[r] = s.x_mid[r] - axm[r] - bum[r];
+            }
+            m
+        })
+        .collect()
+}
+
+fn max_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+        .fold(0.0, f64::max)
 }
 
 pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Core {
     let n = p.horizon;
     let model = Discrete::new(p, f);
     let lay = Layout::new(n, p.midpoints);
-    let lambda = slack_weight(p);
     let sc = scale(p);
     let tol_slack = 1e-6 * sc;
     let tol_defect = 1e-7 * sc;
     // Initial guess.
-    let (mut us, xs): (Vec<[f64; 2]>, Vec<[f64; 2]>) = match warm {
+    let (mut us, mut xs): (Vec<[f64; 2]>, Vec<[f64; 2]>) = match warm {
         Some(w) if !w.is_empty() => {
-            let mut us: Vec<[f64; 2]> = (0..n)
+            let us: Vec<[f64; 2]> = (0..n)
                 .map(|k| {
                     let u = w.get(k).or(w.last()).copied().unwrap_or([0.0; 2]);
                     if u[0].is_finite() && u[1].is_finite() {
@@ -363,7 +503,6 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
                     }
                 })
                 .collect();
-            us.truncate(n);
             let xs = model.rollout(&us);
             (us, xs)
         }
@@ -395,68 +534,104 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
         }
     };
     let (mut lins, mut defect) = model.linearize(&xs, &us);
-    let mut merit = cost_of(p, &xs, &us) + lambda * defect;
-    let mut delta = 2.0 * p.umax;
+    let mut viol = state_violation(p, &xs);
+    // Normalized trust radius τ ∈ (0, 1]: Δ_u = D_u τ, Δ_x = 2 scale τ, with D_u twice the
+    // smaller of u_max and a typical input (distance over time plus the drift on the guess).
+    let drift0 = xs
+        .iter()
+        .map(|x| norm(f.eval(*x, &p.nbr_pos)))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let u_typ = p.umax.min(1.0 + dist(p.x0, p.x_des) / p.t_z() + drift0);
+    let du_full = 2.0 * u_typ;
+    // The slack weight starts at λ_max / 10⁵ and grows (never shrinks) to 10× the largest
+    // dynamics multiplier, up to λ_max; a moderate weight keeps the merit function from
+    // rejecting good steps, λ_max makes a remaining slack an infeasibility verdict.
+    let lambda_max = slack_weight_max(p, u_typ);
+    let mut lambda = 1e-5 * lambda_max;
+    let mut merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
+    let mut tau = 1.0f64;
     let mut socp = Socp::new(lambda);
     let mut iterations = 0u32;
+    // Linearized slack of the accepted iterations whose trust region was inactive.
+    let mut stalled: Vec<f64> = Vec::new();
     while iterations < p.solver.scp_max_iter {
         iterations += 1;
-        let data = assemble(p, &lay, &lins, &us, delta);
-        let z = match socp.solve(p, &lay, data) {
-            SocpResult::Solved(z) => z,
-            SocpResult::PrimalInfeasible => {
-                return Core::Infeasible {
-                    last_u: us,
-                    evidence: Evidence::PrimalInfeasible,
-                    slack: 0.0,
-                    iterations,
-                }
-            }
-            SocpResult::Failed(status) => return Core::Failure { status, iterations },
+        let delta = (du_full * tau, 2.0 * sc * tau);
+        let mut cand = match subproblem(
+            p, &model, &lay, &mut socp, &lins, &us, &xs, delta, lambda, iterations,
+        ) {
+            Sub::Ok(c) => c,
+            Sub::Stop(core) => return core,
         };
-        if z.len() != lay.nvar || z.iter().any(|v| !v.is_finite()) {
-            return Core::Failure {
-                status: "NonFiniteSolution".into(),
-                iterations,
-            };
-        }
-        let nu: Vec<[f64; 2]> = (0..n).map(|k| [z[lay.u(k, 0)], z[lay.u(k, 1)]]).collect();
-        let mut nx = Vec::with_capacity(n + 1);
-        nx.push(p.x0);
-        for k in 1..=n {
-            nx.push([z[lay.x(k, 0)], z[lay.x(k, 1)]]);
-        }
-        let mut slack = 0.0;
-        for k in 0..n {
-            for c in 0..2 {
-                slack += z[lay.sp(k, c)].max(0.0) + z[lay.sn(k, c)].max(0.0);
+        // Below this the predicted decrease is at the subproblem's accuracy (clarabel's gap
+        // tolerance), and the ratio is noise.
+        let tiny = 1e-8 * (1.0 + merit.abs());
+        let pred = merit - cand.model_merit;
+        let mut ratio = if pred > tiny {
+            (merit - cand.merit) / pred
+        } else {
+            1.0
+        };
+        trace(|| {
+            format!(
+                "it {iterations} merit {merit:.6e} model {:.6e} new {:.6e} slack {:.3e} defect {:.3e} viol {:.3e} step {:.3e} tau {tau:.3e} ratio {ratio:.3}",
+                cand.model_merit, cand.merit, cand.slack, cand.defect, cand.viol, max_diff(&us, &cand.us)
+            )
+        });
+        // Second-order correction of a poor step, once.
+        if ratio < 0.1 && pred > tiny && iterations < p.solver.scp_max_iter {
+            iterations += 1;
+            let lc = corrected(&model, &lins, &cand);
+            match subproblem(
+                p, &model, &lay, &mut socp, &lc, &us, &xs, delta, lambda, iterations,
+            ) {
+                Sub::Ok(c2) => {
+                    let r2 = (merit - c2.merit) / pred;
+                    trace(|| format!("it {iterations} correction: new {:.6e} ratio {r2:.3}", c2.merit));
+                    if r2 > ratio {
+                        ratio = r2;
+                        cand = c2;
+                    }
+                }
+                Sub::Stop(Core::Failure { status, iterations }) => {
+                    return Core::Failure { status, iterations }
+                }
+                Sub::Stop(_) => {}
             }
-            if lay.mid {
-                slack += z[lay.sig(k)].max(0.0);
-            }
         }
-        let jnew = cost_of(p, &nx, &nu);
-        let model_merit = jnew + lambda * slack;
-        let (nlins, ndefect) = model.linearize(&nx, &nu);
-        let new_merit = jnew + lambda * ndefect;
-        let pred = merit - model_merit;
-        let act = merit - new_merit;
-        let step = us
-            .iter()
-            .zip(&nu)
-            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
-            .fold(0.0, f64::max);
-        let tiny = 1e-10 * (1.0 + merit.abs());
-        let ratio = if pred > tiny { act / pred } else { 1.0 };
-        if pred <= tiny || ratio >= 1e-4 {
-            let same = lin_close(&lins, &nlins);
-            let tr_inactive = step < 0.999 * delta;
-            us = nu;
-            lins = nlins;
-            defect = ndefect;
-            merit = new_merit;
-            let stationary = step <= p.solver.scp_tol || (same && tr_inactive) || pred <= tiny;
-            if stationary && slack <= tol_slack && defect <= tol_defect {
+        let step = max_diff(&us, &cand.us);
+        let xstep = max_diff(&xs, &cand.xs);
+        // The step in units of the full trust region (shrinking starts from the step taken).
+        let normalized = (step / du_full).max(xstep / (2.0 * sc));
+        if pred <= tiny || ratio >= 1e-4 || viol > tol_defect {
+            let same = lin_close(&lins, &cand.lins);
+            let tr_inactive = step < 0.999 * delta.0 && xstep < 0.999 * delta.1;
+            let restoring = viol > tol_defect;
+            let slack = cand.slack;
+            let cand_nu = cand.nu;
+            us = cand.us;
+            xs = cand.xs;
+            lins = cand.lins;
+            defect = cand.defect;
+            viol = cand.viol;
+            merit = cand.merit;
+            let stationary = !restoring
+                && (step <= p.solver.scp_tol || ((same || pred <= tiny) && tr_inactive));
+            // A slack that stays put over four unrestricted steps has converged even when the
+            // iterates still creep (SCP converges linearly when the slack is nonzero).
+            if tr_inactive {
+                stalled.push(slack);
+            } else {
+                stalled.clear();
+            }
+            let settled = !restoring
+                && stalled.len() >= 4
+                && slack > 100.0 * tol_slack
+                && stalled[stalled.len() - 4..]
+                    .iter()
+                    .all(|s| (s - slack).abs() <= 1e-4 * slack);
+            if stationary && slack <= tol_slack && defect <= tol_defect && viol <= tol_defect {
                 let states = model.rollout(&us);
                 let cost = cost_of(p, &states, &us);
                 return Core::Feasible(Solution {
@@ -466,7 +641,20 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
                     iterations,
                 });
             }
-            if stationary && slack > tol_slack {
+            let grown = (10.0 * cand_nu).clamp(lambda, lambda_max);
+            if (stationary || settled) && slack > tol_slack && lambda < lambda_max {
+                lambda = (10.0 * lambda).max(grown).min(lambda_max);
+                socp.set_lambda(lambda);
+                merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
+                stalled.clear();
+                continue;
+            }
+            if grown > lambda {
+                lambda = grown;
+                socp.set_lambda(lambda);
+                merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
+            }
+            if (stationary || settled) && slack > tol_slack {
                 return Core::Infeasible {
                     last_u: us,
                     evidence: Evidence::Slack,
@@ -474,15 +662,15 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
                     iterations,
                 };
             }
-            if ratio > 0.75 {
-                delta = (2.0 * delta).min(2.0 * p.umax);
-            } else if ratio < 0.25 {
-                delta /= 2.0;
+            if ratio > 0.5 || pred <= tiny {
+                tau = (2.0 * tau).min(1.0);
+            } else if ratio < 0.1 {
+                tau = 0.5 * tau.min(normalized);
             }
         } else {
-            delta /= 2.0;
+            tau = 0.5 * tau.min(normalized);
         }
-        if delta < 1e-9 * p.umax {
+        if tau < 1e-9 {
             return Core::Failure {
                 status: "ScpTrustRegionCollapsed".into(),
                 iterations,
@@ -493,6 +681,24 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
         status: "ScpMaxIterations".into(),
         iterations,
     }
+}
+
+/// Total violation of the state constraints (corridor at the samples, connectivity, terminal)
+/// by `xs` (0 when satisfied): the merit function's exact penalty on them.
+fn state_violation(p: &Problem, xs: &[[f64; 2]]) -> f64 {
+    let mut v = 0.0;
+    for (k, x) in xs.iter().enumerate().skip(1) {
+        for hp in &p.corridor.halfplanes {
+            v += (-(hp.margin(*x) - p.rho[k])).max(0.0);
+        }
+        for l in &p.links {
+            v += (dist(*x, p.nbr_pos[l.slot]) - (l.radius - p.rho_c)).max(0.0);
+        }
+    }
+    if let Some(x) = xs.last() {
+        v += (dist(*x, p.x_des) - (p.eps - p.rho[p.horizon])).max(0.0);
+    }
+    v
 }
 
 /// Largest violation of the rollout against the problem's constraints (≤ 0 when satisfied),
@@ -525,7 +731,7 @@ pub fn solve(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Outcom
             iterations: 0,
         };
     }
-    if let Some(binding) = empty_tightened(p) {
+    if let Some(binding) = empty_sets(p) {
         return Outcome::Infeasible(Infeasibility {
             binding,
             evidence: Evidence::EmptySet,
@@ -564,10 +770,15 @@ fn checked(p: &Problem, f: &dyn Coupling, s: Solution) -> Outcome {
     Outcome::Feasible(s)
 }
 
+/// Whether a relaxed variant is feasible (diagnosis only: three times the SCP budget, since
+/// the relaxed problem may have to travel far from the infeasible iterate).
 fn feasible(p: &Problem, f: &dyn Coupling, warm: &[[f64; 2]]) -> Option<Solution> {
-    if empty_tightened(p).is_some() {
+    if empty_sets(p).is_some() {
         return None;
     }
+    let mut q = p.clone();
+    q.solver.scp_max_iter = p.solver.scp_max_iter.saturating_mul(3);
+    let p = &q;
     match run(p, f, Some(warm)) {
         Core::Feasible(s) if violation(p, &s.states, &s.inputs) <= 1e-6 * scale(p) => Some(s),
         _ => None,

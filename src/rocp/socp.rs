@@ -1,9 +1,10 @@
 //! The convex subproblem of one SCP iteration as a clarabel SOCP with a fixed sparsity pattern.
 //!
-//! Variables `z = [u_0..u_{N-1}, x_1..x_N, s⁺_0..s⁺_{N-1}, s⁻_0..s⁻_{N-1}, σ_0..σ_{N-1}]`
-//! (σ only with midpoints). Constraints, in cone order:
+//! Variables `z = [u_0..u_{N-1}, x_1..x_N, s⁺_0..s⁺_{N-1}, s⁻_0..s⁻_{N-1}, σ_0..σ_{N-1},
+//! w_1..w_N]` (σ only with midpoints; w is the penalized excess of the state trust region, so
+//! that the trust region never makes a subproblem infeasible). Constraints, in cone order:
 //! 1. zero cone: linearized dynamics `x_{k+1} = A_k x_k + B_k u_k + c_k + s⁺_k − s⁻_k`;
-//! 2. nonnegative: trust region `|u_k − ū_k|_∞ ≤ Δ`, `s⁺, s⁻ ≥ 0`, corridor at the samples
+//! 2. nonnegative: trust region `|u_k − ū_k|_∞ ≤ Δ_u`, `|x_k − x̄_k|_∞ ≤ Δ_x + w_k`, `w ≥ 0`, `s⁺, s⁻ ≥ 0`, corridor at the samples
 //!    `a·x_k ≤ b − ρ(k)` (k = 1..N), corridor at the linearized midpoints
 //!    `a·x_{k+½} − σ_k ≤ b − ρ(k+1)` and `σ ≥ 0`;
 //! 3. second-order cones: `‖u_k‖ ≤ u_max`, `‖x_k − x_j‖ ≤ r_j − ρ_c` (k = 1..N, every link),
@@ -44,7 +45,7 @@ impl Layout {
         Layout {
             n,
             mid,
-            nvar: 8 * n + if mid { n } else { 0 },
+            nvar: 9 * n + if mid { n } else { 0 },
         }
     }
     pub fn u(&self, k: usize, c: usize) -> usize {
@@ -63,6 +64,10 @@ impl Layout {
     pub fn sig(&self, k: usize) -> usize {
         8 * self.n + k
     }
+    /// Trust-region excess of `x_{k+1}`, k in 0..N.
+    pub fn w(&self, k: usize) -> usize {
+        8 * self.n + if self.mid { self.n } else { 0 } + k
+    }
 }
 
 /// The data of one subproblem.
@@ -75,7 +80,15 @@ pub struct Data {
 }
 
 /// Assembles the constraints around the guess `(ubar, Δ)` with the linearizations `lin`.
-pub fn assemble(p: &Problem, lay: &Layout, lin: &[Lin], ubar: &[[f64; 2]], delta: f64) -> Data {
+pub fn assemble(
+    p: &Problem,
+    lay: &Layout,
+    lin: &[Lin],
+    ubar: &[[f64; 2]],
+    xbar: &[[f64; 2]],
+    delta: (f64, f64),
+) -> Data {
+    let (du, dx) = delta;
     let n = lay.n;
     let mut trip = Vec::with_capacity(32 * n);
     let mut b = Vec::new();
@@ -105,12 +118,29 @@ pub fn assemble(p: &Problem, lay: &Layout, lin: &[Lin], ubar: &[[f64; 2]], delta
     for k in 0..n {
         for c in 0..2 {
             trip.push((row, lay.u(k, c), 1.0));
-            b.push(ubar[k][c] + delta);
+            b.push(ubar[k][c] + du);
             row += 1;
             trip.push((row, lay.u(k, c), -1.0));
-            b.push(delta - ubar[k][c]);
+            b.push(du - ubar[k][c]);
             row += 1;
         }
+    }
+    for k in 1..=n {
+        for c in 0..2 {
+            trip.push((row, lay.x(k, c), 1.0));
+            trip.push((row, lay.w(k - 1), -1.0));
+            b.push(xbar[k][c] + dx);
+            row += 1;
+            trip.push((row, lay.x(k, c), -1.0));
+            trip.push((row, lay.w(k - 1), -1.0));
+            b.push(dx - xbar[k][c]);
+            row += 1;
+        }
+    }
+    for k in 0..n {
+        trip.push((row, lay.w(k), -1.0));
+        b.push(0.0);
+        row += 1;
     }
     for k in 0..n {
         for c in 0..2 {
@@ -247,13 +277,15 @@ fn cost(p: &Problem, lay: &Layout, lambda: f64) -> (CscMatrix<f64>, Vec<f64>) {
         if lay.mid {
             q[lay.sig(k)] = lambda;
         }
+        q[lay.w(k)] = lambda;
     }
     (csc(lay.nvar, lay.nvar, &trip), q)
 }
 
 /// The result of one SOCP.
 pub enum SocpResult {
-    Solved(Vec<f64>),
+    /// Primal solution and the largest multiplier of the dynamics equalities.
+    Solved(Vec<f64>, f64),
     PrimalInfeasible,
     Failed(String),
 }
@@ -264,6 +296,8 @@ pub struct Socp {
     /// Set when clarabel refused a data update; every later iteration rebuilds.
     rebuild: bool,
     lambda: f64,
+    /// The slack weight changed since the solver was set up.
+    lambda_changed: bool,
 }
 
 impl Socp {
@@ -272,6 +306,19 @@ impl Socp {
             solver: None,
             rebuild: false,
             lambda,
+            lambda_changed: false,
+        }
+    }
+
+    pub fn lambda(&self) -> f64 {
+        self.lambda
+    }
+
+    /// Changes the slack weight (a `q` update on the next solve).
+    pub fn set_lambda(&mut self, lambda: f64) {
+        if lambda != self.lambda {
+            self.lambda = lambda;
+            self.lambda_changed = true;
         }
     }
 
@@ -280,13 +327,15 @@ impl Socp {
         let mut reused = false;
         if !self.rebuild {
             if let Some(s) = self.solver.as_mut() {
-                if s.update_A(&a.nzval).is_ok() && s.update_b(&data.b).is_ok() {
+                let q_ok = !self.lambda_changed || s.update_q(&cost(p, lay, self.lambda).1).is_ok();
+                if q_ok && s.update_A(&a.nzval).is_ok() && s.update_b(&data.b).is_ok() {
                     reused = true;
                 } else {
                     self.rebuild = true;
                 }
             }
         }
+        self.lambda_changed = false;
         if !reused {
             let (pm, q) = cost(p, lay, self.lambda);
             let settings = DefaultSettingsBuilder::default()
@@ -313,7 +362,14 @@ impl Socp {
         s.solve();
         match s.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                SocpResult::Solved(s.solution.x.clone())
+                let n_eq = 2 * lay.n;
+                let nu = s
+                    .solution
+                    .z
+                    .iter()
+                    .take(n_eq)
+                    .fold(0.0f64, |m, v| m.max(v.abs()));
+                SocpResult::Solved(s.solution.x.clone(), nu)
             }
             // Only a full-accuracy certificate counts as infeasibility; a reduced-accuracy one
             // is reported as a solver failure.
