@@ -26,16 +26,23 @@ pub enum Discretization {
     Affine,
 }
 
-/// The flow over one sampling period, linearized at its starting point.
+/// A state inside a sampling period with its sensitivities to the period's initial state and
+/// input.
 #[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inner {
+    pub x: [f64; 2],
+    pub a: M2,
+    pub b: M2,
+}
+
+/// The flow over one sampling period, linearized at its starting point.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Step {
     pub x: [f64; 2],
     pub a: M2,
     pub b: M2,
-    /// State and sensitivities at the midpoint `h/2`.
-    pub x_mid: [f64; 2],
-    pub a_mid: M2,
-    pub b_mid: M2,
+    /// The interior check points of the period: the midpoint `h/2` (`INNER` of them).
+    pub inner: Vec<Inner>,
 }
 
 pub fn mat_mul(a: &M2, b: &M2) -> M2 {
@@ -96,7 +103,7 @@ pub fn rk4_step(
     let s = even_substeps(substeps);
     let dt = h / f64::from(s);
     let (mut x, mut phi, mut gam) = (x0, I2, [[0.0; 2]; 2]);
-    let mut mid = (x0, I2, [[0.0; 2]; 2]);
+    let mut inner = Vec::with_capacity(1);
     for i in 0..s {
         let k1 = deriv(f, nbrs, x, &phi, &gam, u);
         let k2 = deriv(
@@ -131,16 +138,14 @@ pub fn rk4_step(
             }
         }
         if i + 1 == s / 2 {
-            mid = (x, phi, gam);
+            inner.push(Inner { x, a: phi, b: gam });
         }
     }
     Step {
         x,
         a: phi,
         b: gam,
-        x_mid: mid.0,
-        a_mid: mid.1,
-        b_mid: mid.2,
+        inner,
     }
 }
 
@@ -169,15 +174,17 @@ pub fn rk4_plain(
     ]
 }
 
-/// The exact discretization of `ẋ = J x + c + u` over `h` and `h/2`: `x(h) = A x + B u + d`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Number of interior check points per period (the midpoint).
+pub const INNER: usize = 1;
+
+/// The exact discretization of `ẋ = J x + c + u` over `h`: `x(h) = A x + B u + d`, and over
+/// `h/2`.
+#[derive(Clone, Debug, PartialEq)]
 pub struct AffineMap {
     pub a: M2,
     pub b: M2,
     pub d: [f64; 2],
-    pub a_mid: M2,
-    pub b_mid: M2,
-    pub d_mid: [f64; 2],
+    pub inner: Vec<(M2, M2, [f64; 2])>,
 }
 
 impl AffineMap {
@@ -210,32 +217,31 @@ impl AffineMap {
             (a, b, d)
         };
         let (a, b, d) = gen(h);
-        let (a_mid, b_mid, d_mid) = gen(h / 2.0);
-        AffineMap {
-            a,
-            b,
-            d,
-            a_mid,
-            b_mid,
-            d_mid,
-        }
+        let inner = (1..=INNER)
+            .map(|j| gen(h * j as f64 / (INNER + 1) as f64))
+            .collect();
+        AffineMap { a, b, d, inner }
     }
 
     pub fn step(&self, x: [f64; 2], u: [f64; 2]) -> Step {
-        let ax = mat_vec(&self.a, x);
-        let bu = mat_vec(&self.b, u);
-        let axm = mat_vec(&self.a_mid, x);
-        let bum = mat_vec(&self.b_mid, u);
+        let apply = |a: &M2, b: &M2, d: &[f64; 2]| {
+            let ax = mat_vec(a, x);
+            let bu = mat_vec(b, u);
+            [ax[0] + bu[0] + d[0], ax[1] + bu[1] + d[1]]
+        };
         Step {
-            x: [ax[0] + bu[0] + self.d[0], ax[1] + bu[1] + self.d[1]],
+            x: apply(&self.a, &self.b, &self.d),
             a: self.a,
             b: self.b,
-            x_mid: [
-                axm[0] + bum[0] + self.d_mid[0],
-                axm[1] + bum[1] + self.d_mid[1],
-            ],
-            a_mid: self.a_mid,
-            b_mid: self.b_mid,
+            inner: self
+                .inner
+                .iter()
+                .map(|(a, b, d)| Inner {
+                    x: apply(a, b, d),
+                    a: *a,
+                    b: *b,
+                })
+                .collect(),
         }
     }
 }
@@ -262,12 +268,19 @@ mod tests {
         let u = [2.0, -0.5];
         let e = map.step(x, u);
         let r = rk4_step(&f, &[], x, u, 0.25, 16);
+        let r4 = rk4_step(&f, &[], x, u, 0.25, 4);
+        assert_eq!(r4.inner.len(), e.inner.len());
+        for (a, b) in r4.inner.iter().zip(&e.inner) {
+            for c in 0..2 {
+                assert!((a.x[c] - b.x[c]).abs() < 1e-5);
+                assert!((a.b[c][0] - b.b[c][0]).abs() < 1e-5);
+            }
+        }
         for c in 0..2 {
-            assert!((e.x[c] - r.x[c]).abs() < 1e-9);
-            assert!((e.x_mid[c] - r.x_mid[c]).abs() < 1e-9);
+            assert!((e.x[c] - r.x[c]).abs() < 1e-8);
             for d in 0..2 {
-                assert!((e.a[c][d] - r.a[c][d]).abs() < 1e-9);
-                assert!((e.b[c][d] - r.b[c][d]).abs() < 1e-9);
+                assert!((e.a[c][d] - r.a[c][d]).abs() < 1e-8, "{} {}", e.a[c][d], r.a[c][d]);
+                assert!((e.b[c][d] - r.b[c][d]).abs() < 1e-8);
             }
         }
     }

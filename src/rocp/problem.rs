@@ -93,9 +93,14 @@ pub struct Problem {
     pub rho_c: f64,
     pub solver: SolverOptions,
     pub discretization: Discretization,
-    /// Also impose the corridor at the predicted midpoint of every sampling period (with an
-    /// ℓ1-penalized slack, see `docs/rocp.md`).
+    /// Also impose the corridor at the predicted midpoint of every sampling period,
+    /// linearized, with an ℓ1-penalized slack (see `docs/rocp.md`).
     pub midpoints: bool,
+    /// A back-off added to every state-constraint tightening in the prediction (corridor,
+    /// connectivity, terminal), so that the finer integration of the closed loop, which differs
+    /// from the prediction by the discretization error, still meets the untightened
+    /// constraints, and the excursions between the checked points stay inside. Default `1e-3 · R`.
+    pub backoff: f64,
 }
 
 fn invalid(msg: String) -> Diagnostic {
@@ -106,6 +111,21 @@ impl Problem {
     /// The transition time left, T_z = horizon · h.
     pub fn t_z(&self) -> f64 {
         self.horizon as f64 * self.h
+    }
+
+    /// The right-hand side `b − ρ(k) − backoff` of a corridor half-plane at sample offset `k`.
+    pub fn corridor_rhs(&self, b: f64, k: usize) -> f64 {
+        b - self.rho.get(k).copied().unwrap_or(0.0) - self.backoff
+    }
+
+    /// The effective connectivity radius `r − ρ_c − backoff`.
+    pub fn link_radius(&self, radius: f64) -> f64 {
+        radius - self.rho_c - self.backoff
+    }
+
+    /// The effective terminal radius `ε − ρ(T_z) − backoff`.
+    pub fn terminal_radius(&self) -> f64 {
+        self.eps - self.rho.get(self.horizon).copied().unwrap_or(0.0) - self.backoff
     }
 
     /// Checks the shape and ranges of the instance (what `build` guarantees).
@@ -156,6 +176,9 @@ impl Problem {
             if !fin2(hp.a) || !hp.b.is_finite() {
                 return Err(invalid("a corridor half-plane is not finite".into()));
             }
+        }
+        if !(self.backoff.is_finite() && self.backoff >= 0.0) {
+            return Err(invalid(format!("back-off {} is negative", self.backoff)));
         }
         if self.solver.scp_max_iter == 0 || self.solver.max_iter == 0 {
             return Err(invalid("iteration limits must be positive".into()));
@@ -304,6 +327,7 @@ pub fn build(
         },
         discretization: Discretization::Rk4 { substeps: 4 },
         midpoints: true,
+        backoff: 1e-3 * grid.side(),
     };
     p.validate()?;
     Ok(p)

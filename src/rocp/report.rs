@@ -155,7 +155,12 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
         v2(p.x_des),
         sig(e0, 4)
     );
-    let lay = super::socp::Layout::new(p.horizon, p.midpoints);
+    let inner = if p.midpoints {
+        super::discretize::INNER
+    } else {
+        0
+    };
+    let lay = super::socp::Layout::new(p.horizon, inner);
     let _ = writeln!(
         s,
         "  SOCP per SCP step: {} variables, {} equalities, {} half-planes per sample, {} second-order cones",
@@ -178,7 +183,11 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
         s,
         "    corridor at samples 1..={}{}:",
         p.horizon,
-        if p.midpoints { " and at the predicted midpoints" } else { "" }
+        if inner > 0 {
+            " and at the predicted midpoints".to_string()
+        } else {
+            String::new()
+        }
     );
     for hp in &p.corridor.halfplanes {
         let _ = writeln!(

@@ -1,7 +1,9 @@
 //! Sequential convex programming for the ROCP (SEMANTICS §6), its outcome, and the
 //! identification of the binding constraint when it is infeasible.
 
-use super::discretize::{mat_vec, rk4_step, AffineMap, Discretization, Step};
+use super::discretize::{
+    mat_vec, rk4_step, AffineMap, Discretization, Step, INNER, M2,
+};
 use super::problem::Problem;
 use super::socp::{assemble, Layout, Lin, Socp, SocpResult};
 use crate::dynamics::Coupling;
@@ -128,6 +130,14 @@ impl<'a> Discrete<'a> {
         Discrete { p, f, affine }
     }
 
+    /// Interior corridor checks per period.
+    pub(crate) fn inner_count(&self) -> usize {
+        if !self.p.midpoints {
+            return 0;
+        }
+        INNER
+    }
+
     fn step(&self, x: [f64; 2], u: [f64; 2]) -> Step {
         match (&self.affine, self.p.discretization) {
             (Some(m), _) => m.step(x, u),
@@ -153,38 +163,45 @@ impl<'a> Discrete<'a> {
     }
 
     /// Linearizations along `xs` (`x_0..x_{N-1}` used) and `us`, and the nonlinear ℓ1 defect
-    /// `Σ ‖x_{k+1} − F(x_k, u_k)‖₁` plus the midpoint corridor violation.
+    /// `Σ ‖x_{k+1} − F(x_k, u_k)‖₁` plus the interior corridor violation.
     fn linearize(&self, xs: &[[f64; 2]], us: &[[f64; 2]]) -> (Vec<Lin>, f64) {
         let p = self.p;
         let mut lins = Vec::with_capacity(us.len());
         let mut defect = 0.0;
         for k in 0..us.len() {
             let s = self.step(xs[k], us[k]);
-            let ax = mat_vec(&s.a, xs[k]);
-            let bu = mat_vec(&s.b, us[k]);
-            let axm = mat_vec(&s.a_mid, xs[k]);
-            let bum = mat_vec(&s.b_mid, us[k]);
-            lins.push(Lin {
-                a: s.a,
-                b: s.b,
-                c: [s.x[0] - ax[0] - bu[0], s.x[1] - ax[1] - bu[1]],
-                a_mid: s.a_mid,
-                b_mid: s.b_mid,
-                c_mid: [s.x_mid[0] - axm[0] - bum[0], s.x_mid[1] - axm[1] - bum[1]],
-            });
+            lins.push(lin_of(&s, xs[k], us[k]));
             defect += (xs[k + 1][0] - s.x[0]).abs() + (xs[k + 1][1] - s.x[1]).abs();
             if p.midpoints {
-                defect += midpoint_violation(p, k, s.x_mid);
+                defect += inner_violation(p, k, &s);
             }
         }
         (lins, defect)
     }
 }
 
-fn midpoint_violation(p: &Problem, k: usize, xm: [f64; 2]) -> f64 {
+/// The affine model of a step at its linearization point `(x, u)`.
+fn lin_of(s: &Step, x: [f64; 2], u: [f64; 2]) -> Lin {
+    let off = |xe: [f64; 2], a: &M2, b: &M2| {
+        let ax = mat_vec(a, x);
+        let bu = mat_vec(b, u);
+        [xe[0] - ax[0] - bu[0], xe[1] - ax[1] - bu[1]]
+    };
+    Lin {
+        a: s.a,
+        b: s.b,
+        c: off(s.x, &s.a, &s.b),
+        inner: s.inner.iter().map(|i| (i.a, i.b, off(i.x, &i.a, &i.b))).collect(),
+    }
+}
+
+/// Largest violation of the (tightened) corridor at the interior points of period `k`.
+fn inner_violation(p: &Problem, k: usize, s: &Step) -> f64 {
     let mut v: f64 = 0.0;
-    for hp in &p.corridor.halfplanes {
-        v = v.max(-(hp.margin(xm) - p.rho[k + 1]));
+    for i in &s.inner {
+        for hp in &p.corridor.halfplanes {
+            v = v.max(hp.a[0] * i.x[0] + hp.a[1] * i.x[1] - p.corridor_rhs(hp.b, k + 1));
+        }
     }
     v
 }
@@ -255,7 +272,7 @@ pub fn chebyshev(hps: &[HalfPlane]) -> Option<([f64; 2], f64)> {
 /// Constraint sets that are empty before any solve.
 fn empty_sets(p: &Problem) -> Option<Binding> {
     let n = p.horizon;
-    if p.eps - p.rho[n] <= 0.0 {
+    if p.terminal_radius() <= 0.0 {
         return Some(Binding::RobustTightening {
             rho: p.rho[n],
             at: p.t_z(),
@@ -265,7 +282,7 @@ fn empty_sets(p: &Problem) -> Option<Binding> {
     }
     if let Some((_, rc)) = chebyshev(&p.corridor.halfplanes) {
         for k in 1..=n {
-            if p.rho[k] >= rc {
+            if p.rho[k] + p.backoff >= rc {
                 return Some(Binding::RobustTightening {
                     rho: p.rho[k],
                     at: k as f64 * p.h,
@@ -278,8 +295,8 @@ fn empty_sets(p: &Problem) -> Option<Binding> {
     // The terminal ball outside a connectivity ball: the distance at the last sample is at
     // least ‖x_des − x_j‖ − (ε − ρ(T_z)).
     for l in &p.links {
-        let d = dist(p.x_des, p.nbr_pos[l.slot]) - (p.eps - p.rho[n]);
-        let r = l.radius - p.rho_c;
+        let d = dist(p.x_des, p.nbr_pos[l.slot]) - p.terminal_radius();
+        let r = p.link_radius(l.radius);
         if r > 0.0 && d > r {
             return Some(Binding::Connectivity {
                 slot: l.slot,
@@ -290,7 +307,7 @@ fn empty_sets(p: &Problem) -> Option<Binding> {
         }
     }
     for l in &p.links {
-        if l.radius - p.rho_c <= 0.0 {
+        if p.link_radius(l.radius) <= 0.0 {
             return Some(Binding::RobustTightening {
                 rho: p.rho_c,
                 at: 0.0,
@@ -319,18 +336,18 @@ pub(crate) enum Core {
 
 fn lin_close(a: &[Lin], b: &[Lin]) -> bool {
     let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + x.abs().max(y.abs()));
-    a.iter().zip(b).all(|(l, m)| {
-        (0..2).all(|r| {
-            close(l.c[r], m.c[r])
-                && close(l.c_mid[r], m.c_mid[r])
-                && (0..2).all(|c| {
-                    close(l.a[r][c], m.a[r][c])
-                        && close(l.b[r][c], m.b[r][c])
-                        && close(l.a_mid[r][c], m.a_mid[r][c])
-                        && close(l.b_mid[r][c], m.b_mid[r][c])
+    let close_m = |x: &M2, y: &M2| (0..2).all(|r| (0..2).all(|c| close(x[r][c], y[r][c])));
+    let close_v = |x: &[f64; 2], y: &[f64; 2]| close(x[0], y[0]) && close(x[1], y[1]);
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(l, m)| {
+            close_m(&l.a, &m.a)
+                && close_m(&l.b, &m.b)
+                && close_v(&l.c, &m.c)
+                && l.inner.len() == m.inner.len()
+                && l.inner.iter().zip(&m.inner).all(|(x, y)| {
+                    close_m(&x.0, &y.0) && close_m(&x.1, &y.1) && close_v(&x.2, &y.2)
                 })
         })
-    })
 }
 
 fn clip(u: [f64; 2], umax: f64) -> [f64; 2] {
@@ -462,16 +479,22 @@ fn corrected(model: &Discrete, lins: &[Lin], c: &Candidate) -> Vec<Lin> {
         .enumerate()
         .map(|(k, l)| {
             let s = model.step(c.xs[k], c.us[k]);
-            let ax = mat_vec(&l.a, c.xs[k]);
-            let bu = mat_vec(&l.b, c.us[k]);
-            let axm = mat_vec(&l.a_mid, c.xs[k]);
-            let bum = mat_vec(&l.b_mid, c.us[k]);
-            let mut m = *l;
-            for r in 0..2 {
-                m.c[r] = s.x[r] - ax[r] - bu[r];
-                m.c_mid[r] = s.x_mid[r] - axm[r] - bum[r];
+            let off = |xe: [f64; 2], a: &M2, b: &M2| {
+                let ax = mat_vec(a, c.xs[k]);
+                let bu = mat_vec(b, c.us[k]);
+                [xe[0] - ax[0] - bu[0], xe[1] - ax[1] - bu[1]]
+            };
+            Lin {
+                a: l.a,
+                b: l.b,
+                c: off(s.x, &l.a, &l.b),
+                inner: l
+                    .inner
+                    .iter()
+                    .zip(&s.inner)
+                    .map(|((a, b, _), i)| (*a, *b, off(i.x, a, b)))
+                    .collect(),
             }
-            m
         })
         .collect()
 }
@@ -486,7 +509,7 @@ fn max_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Core {
     let n = p.horizon;
     let model = Discrete::new(p, f);
-    let lay = Layout::new(n, p.midpoints);
+    let lay = Layout::new(n, model.inner_count());
     let sc = scale(p);
     let tol_slack = 1e-6 * sc;
     let tol_defect = 1e-7 * sc;
@@ -689,14 +712,14 @@ fn state_violation(p: &Problem, xs: &[[f64; 2]]) -> f64 {
     let mut v = 0.0;
     for (k, x) in xs.iter().enumerate().skip(1) {
         for hp in &p.corridor.halfplanes {
-            v += (-(hp.margin(*x) - p.rho[k])).max(0.0);
+            v += (hp.a[0] * x[0] + hp.a[1] * x[1] - p.corridor_rhs(hp.b, k)).max(0.0);
         }
         for l in &p.links {
-            v += (dist(*x, p.nbr_pos[l.slot]) - (l.radius - p.rho_c)).max(0.0);
+            v += (dist(*x, p.nbr_pos[l.slot]) - p.link_radius(l.radius)).max(0.0);
         }
     }
     if let Some(x) = xs.last() {
-        v += (dist(*x, p.x_des) - (p.eps - p.rho[p.horizon])).max(0.0);
+        v += (dist(*x, p.x_des) - p.terminal_radius()).max(0.0);
     }
     v
 }
@@ -710,14 +733,14 @@ pub(crate) fn violation(p: &Problem, xs: &[[f64; 2]], us: &[[f64; 2]]) -> f64 {
     }
     for (k, x) in xs.iter().enumerate().skip(1) {
         for hp in &p.corridor.halfplanes {
-            v = v.max(-(hp.margin(*x) - p.rho[k]));
+            v = v.max(hp.a[0] * x[0] + hp.a[1] * x[1] - p.corridor_rhs(hp.b, k));
         }
         for l in &p.links {
-            v = v.max(dist(*x, p.nbr_pos[l.slot]) - (l.radius - p.rho_c));
+            v = v.max(dist(*x, p.nbr_pos[l.slot]) - p.link_radius(l.radius));
         }
     }
     if let Some(x) = xs.last() {
-        v = v.max(dist(*x, p.x_des) - (p.eps - p.rho[p.horizon]));
+        v = v.max(dist(*x, p.x_des) - p.terminal_radius());
     }
     v
 }
@@ -905,7 +928,7 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
     }
     Binding::Terminal {
         distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
-        eps: p.eps - p.rho[p.horizon],
+        eps: p.terminal_radius(),
     }
 }
 
@@ -914,7 +937,7 @@ fn corridor_worst(p: &Problem, xs: &[[f64; 2]]) -> (Side, f64, usize) {
     let mut best = (Side::Back, f64::INFINITY, 0);
     for (k, x) in xs.iter().enumerate().skip(1) {
         for hp in &p.corridor.halfplanes {
-            let m = hp.margin(*x) - p.rho.get(k).copied().unwrap_or(0.0);
+            let m = p.corridor_rhs(hp.b, k) - hp.a[0] * x[0] - hp.a[1] * x[1];
             if m < best.1 {
                 best = (hp.side, m, k);
             }
@@ -930,7 +953,7 @@ fn connectivity_violation(p: &Problem, xs: &[[f64; 2]]) -> (usize, f64, f64, usi
     for (k, x) in xs.iter().enumerate().skip(1) {
         for l in &p.links {
             let d = dist(*x, p.nbr_pos[l.slot]);
-            let r = l.radius - p.rho_c;
+            let r = p.link_radius(l.radius);
             if d - r > excess {
                 excess = d - r;
                 best = (l.slot, d, r, k);

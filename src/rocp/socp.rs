@@ -1,12 +1,12 @@
 //! The convex subproblem of one SCP iteration as a clarabel SOCP with a fixed sparsity pattern.
 //!
 //! Variables `z = [u_0..u_{N-1}, x_1..x_N, s⁺_0..s⁺_{N-1}, s⁻_0..s⁻_{N-1}, σ_0..σ_{N-1},
-//! w_1..w_N]` (σ only with midpoints; w is the penalized excess of the state trust region, so
+//! w_1..w_N]` (σ only with interior checks; w is the penalized excess of the state trust region, so
 //! that the trust region never makes a subproblem infeasible). Constraints, in cone order:
 //! 1. zero cone: linearized dynamics `x_{k+1} = A_k x_k + B_k u_k + c_k + s⁺_k − s⁻_k`;
 //! 2. nonnegative: trust region `|u_k − ū_k|_∞ ≤ Δ_u`, `|x_k − x̄_k|_∞ ≤ Δ_x + w_k`, `w ≥ 0`, `s⁺, s⁻ ≥ 0`, corridor at the samples
-//!    `a·x_k ≤ b − ρ(k)` (k = 1..N), corridor at the linearized midpoints
-//!    `a·x_{k+½} − σ_k ≤ b − ρ(k+1)` and `σ ≥ 0`;
+//!    `a·x_k ≤ b − ρ(k)` (k = 1..N), corridor at the linearized interior points of every
+//!    period `a·x_{k+j/S} − σ_k ≤ b − ρ(k+1)` and `σ ≥ 0`;
 //! 3. second-order cones: `‖u_k‖ ≤ u_max`, `‖x_k − x_j‖ ≤ r_j − ρ_c` (k = 1..N, every link),
 //!    `‖x_N − x_des‖ ≤ ε − ρ(N)`.
 //!
@@ -21,29 +21,31 @@ use clarabel::solver::{
 };
 
 /// The linearization of one sampling period: `x_{k+1} ≈ a x_k + b u_k + c`, and likewise at the
-/// midpoint.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// interior points.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Lin {
     pub a: M2,
     pub b: M2,
     pub c: [f64; 2],
-    pub a_mid: M2,
-    pub b_mid: M2,
-    pub c_mid: [f64; 2],
+    pub inner: Vec<(M2, M2, [f64; 2])>,
 }
 
 /// Index map of the variables.
 #[derive(Clone, Copy, Debug)]
 pub struct Layout {
     pub n: usize,
+    /// Interior corridor checks per period (0: none).
+    pub inner: usize,
     pub mid: bool,
     pub nvar: usize,
 }
 
 impl Layout {
-    pub fn new(n: usize, mid: bool) -> Layout {
+    pub fn new(n: usize, inner: usize) -> Layout {
+        let mid = inner > 0;
         Layout {
             n,
+            inner,
             mid,
             nvar: 9 * n + if mid { n } else { 0 },
         }
@@ -156,35 +158,38 @@ pub fn assemble(
         for hp in &p.corridor.halfplanes {
             trip.push((row, lay.x(k, 0), hp.a[0]));
             trip.push((row, lay.x(k, 1), hp.a[1]));
-            b.push(hp.b - p.rho[k]);
+            b.push(p.corridor_rhs(hp.b, k));
             row += 1;
         }
     }
     if lay.mid {
         for k in 0..n {
             let l = &lin[k];
-            for hp in &p.corridor.halfplanes {
-                // a·(A_m x_k + B_m u_k + c_m) − σ_k ≤ b − ρ(k+1)
-                let ax = [
-                    hp.a[0] * l.a_mid[0][0] + hp.a[1] * l.a_mid[1][0],
-                    hp.a[0] * l.a_mid[0][1] + hp.a[1] * l.a_mid[1][1],
-                ];
-                let bu = [
-                    hp.a[0] * l.b_mid[0][0] + hp.a[1] * l.b_mid[1][0],
-                    hp.a[0] * l.b_mid[0][1] + hp.a[1] * l.b_mid[1][1],
-                ];
-                let mut rhs = hp.b - p.rho[k + 1] - (hp.a[0] * l.c_mid[0] + hp.a[1] * l.c_mid[1]);
-                for c in 0..2 {
-                    if k >= 1 {
-                        trip.push((row, lay.x(k, c), ax[c]));
-                    } else {
-                        rhs -= ax[c] * p.x0[c];
+            for (am, bm, cm) in l.inner.iter().take(lay.inner) {
+                for hp in &p.corridor.halfplanes {
+                    // a·(A_j x_k + B_j u_k + c_j) − σ_k ≤ b − ρ(k+1) − backoff
+                    let ax = [
+                        hp.a[0] * am[0][0] + hp.a[1] * am[1][0],
+                        hp.a[0] * am[0][1] + hp.a[1] * am[1][1],
+                    ];
+                    let bu = [
+                        hp.a[0] * bm[0][0] + hp.a[1] * bm[1][0],
+                        hp.a[0] * bm[0][1] + hp.a[1] * bm[1][1],
+                    ];
+                    let mut rhs =
+                        p.corridor_rhs(hp.b, k + 1) - (hp.a[0] * cm[0] + hp.a[1] * cm[1]);
+                    for c in 0..2 {
+                        if k >= 1 {
+                            trip.push((row, lay.x(k, c), ax[c]));
+                        } else {
+                            rhs -= ax[c] * p.x0[c];
+                        }
+                        trip.push((row, lay.u(k, c), bu[c]));
                     }
-                    trip.push((row, lay.u(k, c), bu[c]));
+                    trip.push((row, lay.sig(k), -1.0));
+                    b.push(rhs);
+                    row += 1;
                 }
-                trip.push((row, lay.sig(k), -1.0));
-                b.push(rhs);
-                row += 1;
             }
         }
         for k in 0..n {
@@ -211,7 +216,7 @@ pub fn assemble(
     for k in 1..=n {
         for l in &p.links {
             let xj = p.nbr_pos[l.slot];
-            b.push(l.radius - p.rho_c);
+            b.push(p.link_radius(l.radius));
             for c in 0..2 {
                 trip.push((row + 1 + c, lay.x(k, c), -1.0));
                 b.push(-xj[c]);
@@ -220,7 +225,7 @@ pub fn assemble(
             cones.push(SupportedConeT::SecondOrderConeT(3));
         }
     }
-    b.push(p.eps - p.rho[n]);
+    b.push(p.terminal_radius());
     for c in 0..2 {
         trip.push((row + 1 + c, lay.x(n, c), -1.0));
         b.push(-p.x_des[c]);
@@ -360,6 +365,16 @@ impl Socp {
             return SocpResult::Failed("SetupError".into());
         };
         s.solve();
+        if std::env::var_os("ROCP_TRACE").is_some() {
+            eprintln!(
+                "socp reused {reused} status {:?} ipm iterations {} time {:.3} ms rows {} nnz {}",
+                s.solution.status,
+                s.solution.iterations,
+                s.solution.solve_time * 1e3,
+                data.nrows,
+                a.nzval.len()
+            );
+        }
         match s.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
                 let n_eq = 2 * lay.n;
