@@ -304,6 +304,7 @@ pub fn instance_json(p: &Problem, dynamics_text: &str) -> Value {
                 "a": hp.a, "b": hp.b, "side": hp.side,
             })).collect::<Vec<_>>(),
             "midpoints": p.midpoints,
+            "backoff": p.backoff,
             "connectivity": p.links.iter().map(|l| json!({
                 "slot": l.slot,
                 "agent": l.agent,
