@@ -12,7 +12,10 @@ use mitlc::span::Span;
 use std::time::Instant;
 
 fn setting<T>(v: T) -> Setting<T> {
-    Setting { value: v, span: None }
+    Setting {
+        value: v,
+        span: None,
+    }
 }
 
 fn model(h: (i128, i128)) -> Model {
@@ -93,7 +96,10 @@ struct Paper {
 }
 impl Coupling for Paper {
     fn eval(&self, x: [f64; 2], n: &[[f64; 2]]) -> [f64; 2] {
-        let mut v = [-2.0 * x[0] + n[0][0] + n[1][0], -2.0 * x[1] + n[0][1] + n[1][1]];
+        let mut v = [
+            -2.0 * x[0] + n[0][0] + n[1][0],
+            -2.0 * x[1] + n[0][1] + n[1][1],
+        ];
         if self.sin {
             v[0] -= (x[0] - n[0][0]).sin().powi(2);
             v[1] -= (x[1] - n[0][1]).sin().powi(2);
@@ -112,7 +118,9 @@ impl Coupling for Paper {
 
 fn main() {
     let reps = 20;
-    println!("| horizon N | h | instances | solves | median | p95 | mean SCP iterations | outcomes |");
+    println!(
+        "| horizon N | h | instances | solves | median | p95 | mean SCP iterations | outcomes |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     for (n, h) in [(6, (1, 2)), (12, (1, 4)), (30, (1, 10))] {
         let m = model(h);
@@ -124,8 +132,16 @@ fn main() {
             let f = Paper { sin: i < 2 };
             let nb: Vec<[f64; 2]> = ag.neighbours.iter().map(|&j| m.agents[j].start).collect();
             for dir in Dir::ALL {
-                let Ok(p) = build(&m, i, ag.start, ag.start_cell, dir, 0, &nb, Tightening::Nominal)
-                else {
+                let Ok(p) = build(
+                    &m,
+                    i,
+                    ag.start,
+                    ag.start_cell,
+                    dir,
+                    0,
+                    &nb,
+                    Tightening::Nominal,
+                ) else {
                     continue;
                 };
                 instances += 1;

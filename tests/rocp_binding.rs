@@ -22,13 +22,34 @@ fn zero_drift_feasibility_flips_at_the_analytic_input_threshold() {
     for dir in [Dir::N, Dir::SW] {
         // The analytic threshold is for the exact ROCP: no back-off.
         let above = threshold_model(thr * (1.0 + 1e-3));
-        let mut p = build(&above, 0, [0.0, 0.0], Hex::new(0, 0), dir, 0, &[], Tightening::Nominal)
-            .expect("build");
+        let mut p = build(
+            &above,
+            0,
+            [0.0, 0.0],
+            Hex::new(0, 0),
+            dir,
+            0,
+            &[],
+            Tightening::Nominal,
+        )
+        .expect("build");
         p.backoff = 0.0;
-        assert!(solve(&p, &Zero, None).is_feasible(), "just above the threshold");
+        assert!(
+            solve(&p, &Zero, None).is_feasible(),
+            "just above the threshold"
+        );
         let below = threshold_model(thr * (1.0 - 1e-3));
-        let mut p = build(&below, 0, [0.0, 0.0], Hex::new(0, 0), dir, 0, &[], Tightening::Nominal)
-            .expect("build");
+        let mut p = build(
+            &below,
+            0,
+            [0.0, 0.0],
+            Hex::new(0, 0),
+            dir,
+            0,
+            &[],
+            Tightening::Nominal,
+        )
+        .expect("build");
         p.backoff = 0.0;
         match solve(&p, &Zero, None) {
             Outcome::Infeasible(inf) => {
@@ -38,10 +59,16 @@ fn zero_drift_feasibility_flips_at_the_analytic_input_threshold() {
                 };
                 assert_eq!(umax, p.umax);
                 // Bisection gives a feasible bound within 1e-4 (relative) of the threshold.
-                assert!(needed >= thr * (1.0 - 1e-6) && needed <= thr * (1.0 + 3e-4), "{needed} vs {thr}");
+                assert!(
+                    needed >= thr * (1.0 - 1e-6) && needed <= thr * (1.0 + 3e-4),
+                    "{needed} vs {thr}"
+                );
                 let diag = explain_infeasible(&below, 0, &p, &inf);
                 assert_eq!(diag.code, "E0540");
-                assert_eq!(diag.primary.as_ref().map(|l| l.span), Some(below.agents[0].umax_span));
+                assert_eq!(
+                    diag.primary.as_ref().map(|l| l.span),
+                    Some(below.agents[0].umax_span)
+                );
             }
             o => panic!("just below the threshold: {o:?}"),
         }
@@ -63,15 +90,27 @@ fn connectivity_binds_when_the_neighbour_is_too_far_behind() {
         model.agents[0].sensing = r;
         model.agents[1].sensing = r;
         let xj = nbr_starts(&model, 0);
-        let p = build(&model, 0, [0.0, 0.0], Hex::new(0, 0), Dir::NE, 0, &xj, Tightening::Nominal)
-            .expect("build");
+        let p = build(
+            &model,
+            0,
+            [0.0, 0.0],
+            Hex::new(0, 0),
+            Dir::NE,
+            0,
+            &xj,
+            Tightening::Nominal,
+        )
+        .expect("build");
         let o = solve(&p, &Zero, None);
         if feasible {
             let s = o.solution().expect("feasible with the larger radius");
             let last = s.states.last().copied().unwrap_or_default();
             let dist = (last[0] - nb[0]).hypot(last[1] - nb[1]);
             assert!(dist <= r + 1e-6);
-            assert!(dist > r - 0.2, "connectivity is nearly tight: {dist} vs {r}");
+            assert!(
+                dist > r - 0.2,
+                "connectivity is nearly tight: {dist} vs {r}"
+            );
         } else {
             let Outcome::Infeasible(inf) = &o else {
                 panic!("{o:?}")
@@ -86,12 +125,25 @@ fn connectivity_binds_when_the_neighbour_is_too_far_behind() {
                 panic!("binding {:?}", inf.binding)
             };
             assert_eq!(slot, 0);
-            assert_eq!(radius, r - p.backoff, "effective radius: r minus the back-off");
-            assert!(distance > radius, "the closest trajectory breaks the radius");
+            assert_eq!(
+                radius,
+                r - p.backoff,
+                "effective radius: r minus the back-off"
+            );
+            assert!(
+                distance > radius,
+                "the closest trajectory breaks the radius"
+            );
             let diag = explain_infeasible(&model, 0, &p, inf);
             assert_eq!(diag.code, "E0542");
-            assert_eq!(diag.primary.as_ref().map(|l| l.span), Some(model.agents[0].sensing_span));
-            assert!(diag.secondary.iter().any(|l| l.span == model.agents[1].start_span));
+            assert_eq!(
+                diag.primary.as_ref().map(|l| l.span),
+                Some(model.agents[0].sensing_span)
+            );
+            assert!(diag
+                .secondary
+                .iter()
+                .any(|l| l.span == model.agents[1].start_span));
         }
     }
 }
@@ -123,8 +175,17 @@ fn corridor_binds_under_a_sideways_gust() {
         y_b: model.grid.rh(),
         sigma: 1.0,
     };
-    let p = build(&model, 0, [0.0, 0.0], Hex::new(0, 0), Dir::N, 0, &[], Tightening::Nominal)
-        .expect("build");
+    let p = build(
+        &model,
+        0,
+        [0.0, 0.0],
+        Hex::new(0, 0),
+        Dir::N,
+        0,
+        &[],
+        Tightening::Nominal,
+    )
+    .expect("build");
     let o = solve(&p, &gust, None);
     let Outcome::Infeasible(inf) = &o else {
         panic!("{o:?}")
@@ -138,10 +199,7 @@ fn corridor_binds_under_a_sideways_gust() {
     let diag = explain_infeasible(&model, 0, &p, inf);
     assert_eq!(diag.code, "E0541");
     // A weak gust is resisted.
-    let weak = Gust {
-        c: 1.0,
-        ..gust
-    };
+    let weak = Gust { c: 1.0, ..gust };
     assert!(solve(&p, &weak, None).is_feasible());
 }
 
@@ -181,18 +239,40 @@ fn robust_tightening_that_empties_the_terminal_ball_is_reported_with_its_numbers
     );
     let d = explain_infeasible(&model, 0, &p, &inf);
     assert_eq!(d.code, "E0544");
-    assert!(d.message.contains("robust tightening ρ(3) = 3.1 exceeds the terminal radius ε = 0.2165"), "{}", d.message);
+    assert!(
+        d.message
+            .contains("robust tightening ρ(3) = 3.1 exceeds the terminal radius ε = 0.2165"),
+        "{}",
+        d.message
+    );
 
     // ρ that empties the corridor (its inscribed radius is R/2) at the first sample.
     let mut rho2 = vec![0.0; n + 1];
     rho2[1] = 0.6;
-    let p2 = build(&model, 0, [0.0, 0.0], Hex::new(0, 0), Dir::N, 0, &[],
-        Tightening::Lipschitz { rho: rho2, rho_c: 0.0 }).expect("build");
+    let p2 = build(
+        &model,
+        0,
+        [0.0, 0.0],
+        Hex::new(0, 0),
+        Dir::N,
+        0,
+        &[],
+        Tightening::Lipschitz {
+            rho: rho2,
+            rho_c: 0.0,
+        },
+    )
+    .expect("build");
     let Outcome::Infeasible(inf2) = solve(&p2, &Zero, None) else {
         panic!("not infeasible")
     };
     match inf2.binding {
-        Binding::RobustTightening { rho, at, margin, constraint: Tightened::Corridor } => {
+        Binding::RobustTightening {
+            rho,
+            at,
+            margin,
+            constraint: Tightened::Corridor,
+        } => {
             assert_eq!(rho, 0.6);
             assert_eq!(at, 0.25);
             assert!((margin - 0.5).abs() < 1e-9);
@@ -211,14 +291,28 @@ fn tightening_that_leaves_too_little_input_is_named_against_the_nominal_problem(
     let n = 12;
     let mut rho = vec![0.0; n + 1];
     rho[n] = 0.5 * eps;
-    let p = build(&model, 0, [0.0, 0.0], Hex::new(0, 0), Dir::N, 0, &[],
-        Tightening::Lipschitz { rho, rho_c: 0.0 }).expect("build");
+    let p = build(
+        &model,
+        0,
+        [0.0, 0.0],
+        Hex::new(0, 0),
+        Dir::N,
+        0,
+        &[],
+        Tightening::Lipschitz { rho, rho_c: 0.0 },
+    )
+    .expect("build");
     let Outcome::Infeasible(inf) = solve(&p, &Zero, None) else {
         panic!("not infeasible")
     };
     assert_eq!(inf.evidence, Evidence::Slack);
     match &inf.binding {
-        Binding::RobustTightening { rho, margin, constraint: Tightened::Terminal, .. } => {
+        Binding::RobustTightening {
+            rho,
+            margin,
+            constraint: Tightened::Terminal,
+            ..
+        } => {
             assert!((rho - 0.5 * eps).abs() < 1e-12);
             assert!((margin - eps).abs() < 1e-12);
         }
@@ -231,19 +325,67 @@ fn builder_errors_are_diagnostics() {
     let model = paper_model(60.0);
     let xj = nbr_starts(&model, 0);
     // (0,5) → N is (0,6), centre y = 10.39 > 10.
-    let e = build(&model, 0, model.agents[0].start, Hex::new(0, 5), Dir::N, 0, &xj, Tightening::Nominal)
-        .expect_err("outside");
+    let e = build(
+        &model,
+        0,
+        model.agents[0].start,
+        Hex::new(0, 5),
+        Dir::N,
+        0,
+        &xj,
+        Tightening::Nominal,
+    )
+    .expect_err("outside");
     assert_eq!(e.code, "E0531");
-    let e = build(&model, 0, model.agents[0].start, Hex::new(0, 5), Dir::S, 12, &xj, Tightening::Nominal)
-        .expect_err("no horizon");
+    let e = build(
+        &model,
+        0,
+        model.agents[0].start,
+        Hex::new(0, 5),
+        Dir::S,
+        12,
+        &xj,
+        Tightening::Nominal,
+    )
+    .expect_err("no horizon");
     assert_eq!(e.code, "E0532");
-    let e = build(&model, 7, [0.0, 0.0], Hex::new(0, 0), Dir::S, 0, &[], Tightening::Nominal)
-        .expect_err("agent");
+    let e = build(
+        &model,
+        7,
+        [0.0, 0.0],
+        Hex::new(0, 0),
+        Dir::S,
+        0,
+        &[],
+        Tightening::Nominal,
+    )
+    .expect_err("agent");
     assert_eq!(e.code, "E0530");
-    let e = build(&model, 0, model.agents[0].start, Hex::new(0, 5), Dir::S, 0, &xj,
-        Tightening::Lipschitz { rho: vec![0.0; 3], rho_c: 0.0 }).expect_err("rho length");
+    let e = build(
+        &model,
+        0,
+        model.agents[0].start,
+        Hex::new(0, 5),
+        Dir::S,
+        0,
+        &xj,
+        Tightening::Lipschitz {
+            rho: vec![0.0; 3],
+            rho_c: 0.0,
+        },
+    )
+    .expect_err("rho length");
     assert_eq!(e.code, "E0530");
-    let e = build(&model, 0, [f64::NAN, 0.0], Hex::new(0, 5), Dir::S, 0, &xj, Tightening::Nominal)
-        .expect_err("nan");
+    let e = build(
+        &model,
+        0,
+        [f64::NAN, 0.0],
+        Hex::new(0, 5),
+        Dir::S,
+        0,
+        &xj,
+        Tightening::Nominal,
+    )
+    .expect_err("nan");
     assert_eq!(e.code, "E0530");
 }

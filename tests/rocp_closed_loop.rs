@@ -15,8 +15,17 @@ fn closed_loop_with_static_neighbours_reaches_the_terminal_set() {
         let ag = &model.agents[i];
         let f = paper_coupling(i);
         let nb = nbr_starts(&model, i);
-        let p = build(&model, i, ag.start, ag.start_cell, dir, 0, &nb, Tightening::Nominal)
-            .expect("build");
+        let p = build(
+            &model,
+            i,
+            ag.start,
+            ag.start_cell,
+            dir,
+            0,
+            &nb,
+            Tightening::Nominal,
+        )
+        .expect("build");
         let plan = solve(&p, &f, None);
         let plan = plan.solution().expect("feasible").clone();
         let nb2 = nb.clone();
@@ -24,13 +33,26 @@ fn closed_loop_with_static_neighbours_reaches_the_terminal_set() {
         assert_eq!(cl.end, End::Completed, "{:?}", cl.end);
         assert_eq!(cl.solves.len(), p.m as usize);
         assert_eq!(cl.states.len(), 10 * p.m as usize + 1);
-        assert!(cl.in_terminal, "ends {} from the target (ε = {})", cl.terminal_distance, p.eps);
-        assert!(cl.ok(0.0), "{:?} {:?} {:?}", cl.min_corridor, cl.min_connectivity, cl.min_input);
+        assert!(
+            cl.in_terminal,
+            "ends {} from the target (ε = {})",
+            cl.terminal_distance, p.eps
+        );
+        assert!(
+            cl.ok(0.0),
+            "{:?} {:?} {:?}",
+            cl.min_corridor,
+            cl.min_connectivity,
+            cl.min_input
+        );
         // The nominal prediction is exact up to the integration error: the samples of the
         // closed loop follow the first plan.
         for (k, x) in plan.states.iter().enumerate() {
             let y = cl.states[10 * k];
-            assert!((x[0] - y[0]).abs() < 1e-4 && (x[1] - y[1]).abs() < 1e-4, "sample {k}: {x:?} vs {y:?}");
+            assert!(
+                (x[0] - y[0]).abs() < 1e-4 && (x[1] - y[1]).abs() < 1e-4,
+                "sample {k}: {x:?} vs {y:?}"
+            );
         }
         for (u, v) in plan.inputs.iter().zip(&cl.inputs) {
             assert!((u[0] - v[0]).abs() < 1e-3 && (u[1] - v[1]).abs() < 1e-3);
@@ -46,8 +68,17 @@ fn closed_loop_absorbs_moving_neighbours() {
     let ag = &model.agents[2];
     let f = paper_coupling(2);
     let nb = nbr_starts(&model, 2);
-    let p = build(&model, 2, ag.start, ag.start_cell, Dir::N, 0, &nb, Tightening::Nominal)
-        .expect("build");
+    let p = build(
+        &model,
+        2,
+        ag.start,
+        ag.start_cell,
+        Dir::N,
+        0,
+        &nb,
+        Tightening::Nominal,
+    )
+    .expect("build");
     let nb2 = nb.clone();
     let traj = move |t: f64| {
         nb2.iter()
@@ -56,6 +87,10 @@ fn closed_loop_absorbs_moving_neighbours() {
     };
     let cl = closed_loop(&p, &f, &traj, 10);
     assert_eq!(cl.end, End::Completed, "{:?}", cl.end);
-    assert!(cl.in_terminal, "ends {} from the target", cl.terminal_distance);
+    assert!(
+        cl.in_terminal,
+        "ends {} from the target",
+        cl.terminal_distance
+    );
     assert!(cl.ok(0.0));
 }

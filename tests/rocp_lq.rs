@@ -9,6 +9,7 @@ use rocp_common::*;
 
 /// Affine LQ: e_{k+1} = A e_k + B u_k + w, cost Σ (eᵀQe + uᵀRu)h + e_NᵀPe_N.
 /// Returns the optimal inputs and the optimal cost.
+#[allow(clippy::too_many_arguments)]
 fn lq(
     a: Matrix2<f64>,
     b: Matrix2<f64>,
@@ -105,8 +106,17 @@ fn zero_drift_matches_the_riccati_solution() {
     model.agents[0].controller.q.value = [2.0, 1.0];
     model.agents[0].controller.r.value = [0.5, 1.5];
     for dir in Dir::ALL {
-        let p = build(&model, 0, [0.0, 0.0], Hex::new(0, 0), dir, 0, &[], Tightening::Nominal)
-            .expect("build");
+        let p = build(
+            &model,
+            0,
+            [0.0, 0.0],
+            Hex::new(0, 0),
+            dir,
+            0,
+            &[],
+            Tightening::Nominal,
+        )
+        .expect("build");
         let o = solve(&p, &Zero, None);
         let Outcome::Feasible(s) = &o else {
             panic!("{dir:?}: {o:?}")
@@ -135,9 +145,16 @@ fn zero_drift_matches_the_riccati_solution() {
         assert!(e.norm() < 0.5 * p.eps, "LQ lands at {}", e.norm());
         assert_eq!(s.inputs.len(), us.len());
         for (a, b) in s.inputs.iter().zip(&us) {
-            assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6, "{a:?} vs {b}");
+            assert!(
+                (a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6,
+                "{a:?} vs {b}"
+            );
         }
-        assert!((s.cost - cost).abs() < 1e-6 * (1.0 + cost), "{} vs {cost}", s.cost);
+        assert!(
+            (s.cost - cost).abs() < 1e-6 * (1.0 + cost),
+            "{} vs {cost}",
+            s.cost
+        );
         assert_eq!(s.iterations, 1, "f ≡ 0 is affine: one SCP iteration");
     }
 }
@@ -157,8 +174,17 @@ fn linear_coupling_needs_one_iteration_and_matches_the_exact_lq() {
     };
     let xj = nbr_starts(&model, 0);
     for dir in Dir::ALL {
-        let mut p = build(&model, 0, [0.0, 0.0], Hex::new(0, 0), dir, 0, &xj, Tightening::Nominal)
-            .expect("build");
+        let mut p = build(
+            &model,
+            0,
+            [0.0, 0.0],
+            Hex::new(0, 0),
+            dir,
+            0,
+            &xj,
+            Tightening::Nominal,
+        )
+        .expect("build");
         p.discretization = Discretization::Affine;
         let o = solve(&p, &f, None);
         let Outcome::Feasible(s) = &o else {
@@ -201,7 +227,10 @@ fn linear_coupling_needs_one_iteration_and_matches_the_exact_lq() {
         assert!(ee.norm() < 0.5 * p.eps, "LQ lands at {}", ee.norm());
         assert_eq!(s.iterations, 1);
         for (a, b) in s.inputs.iter().zip(&us) {
-            assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6, "{a:?} vs {b}");
+            assert!(
+                (a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6,
+                "{a:?} vs {b}"
+            );
         }
         assert!((s.cost - cost).abs() < 1e-6 * (1.0 + cost));
         // RK4 (the default) converges in one iteration too and agrees to its accuracy.

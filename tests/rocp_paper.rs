@@ -20,11 +20,26 @@ fn paper_example_converges_in_every_direction() {
         let nb = nbr_starts(&model, i);
         for dir in Dir::ALL {
             if !model.grid.contains(ag.start_cell.step(dir)) {
-                let _ = writeln!(table, "{} {} {:<2} target outside W", ag.name, ag.start_cell, dir.name());
+                let _ = writeln!(
+                    table,
+                    "{} {} {:<2} target outside W",
+                    ag.name,
+                    ag.start_cell,
+                    dir.name()
+                );
                 continue;
             }
-            let p = build(&model, i, ag.start, ag.start_cell, dir, 0, &nb, Tightening::Nominal)
-                .expect("build");
+            let p = build(
+                &model,
+                i,
+                ag.start,
+                ag.start_cell,
+                dir,
+                0,
+                &nb,
+                Tightening::Nominal,
+            )
+            .expect("build");
             let o = solve(&p, &f, None);
             match &o {
                 Outcome::Feasible(s) => {

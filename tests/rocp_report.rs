@@ -15,8 +15,17 @@ fn report_of_a_feasible_paper_instance() {
     let model = paper_model(60.0);
     let ag = &model.agents[0];
     let nb = nbr_starts(&model, 0);
-    let p = build(&model, 0, ag.start, ag.start_cell, Dir::S, 0, &nb, Tightening::Nominal)
-        .expect("build");
+    let p = build(
+        &model,
+        0,
+        ag.start,
+        ag.start_cell,
+        Dir::S,
+        0,
+        &nb,
+        Tightening::Nominal,
+    )
+    .expect("build");
     let o = solve(&p, &paper_coupling(0), None);
     insta::assert_snapshot!(report_text(&p, &o));
 }
@@ -24,14 +33,32 @@ fn report_of_a_feasible_paper_instance() {
 #[test]
 fn report_of_infeasible_instances() {
     let m0 = model_with(&[[0.0, 0.0]], 0.4, (1, 2));
-    let p = build(&m0, 0, [0.0, 0.0], Hex::new(0, 0), Dir::NE, 0, &[], Tightening::Nominal)
-        .expect("build");
+    let p = build(
+        &m0,
+        0,
+        [0.0, 0.0],
+        Hex::new(0, 0),
+        Dir::NE,
+        0,
+        &[],
+        Tightening::Nominal,
+    )
+    .expect("build");
     let o = solve(&p, &Zero, None);
     let mut text = report_text(&p, &o);
     let m1 = model_with(&[[0.0, 0.0]], 60.0, (1, 2));
     let rho: Vec<f64> = (0..=6).map(|k| 0.55 * k as f64).collect();
-    let p = build(&m1, 0, [0.0, 0.0], Hex::new(0, 0), Dir::N, 0, &[],
-        Tightening::Lipschitz { rho, rho_c: 0.0 }).expect("build");
+    let p = build(
+        &m1,
+        0,
+        [0.0, 0.0],
+        Hex::new(0, 0),
+        Dir::N,
+        0,
+        &[],
+        Tightening::Lipschitz { rho, rho_c: 0.0 },
+    )
+    .expect("build");
     let o = solve(&p, &Zero, None);
     text.push('\n');
     text.push_str(&report_text(&p, &o));
@@ -55,8 +82,14 @@ fn from_json(j: &Value) -> Problem {
         _ => Side::WorkspaceYMax,
     };
     let c = &j["constraints"];
-    let cell = Hex::new(j["cell"][0].as_i64().expect("q") as i32, j["cell"][1].as_i64().expect("r") as i32);
-    let target = Hex::new(j["target"][0].as_i64().expect("q") as i32, j["target"][1].as_i64().expect("r") as i32);
+    let cell = Hex::new(
+        j["cell"][0].as_i64().expect("q") as i32,
+        j["cell"][1].as_i64().expect("r") as i32,
+    );
+    let target = Hex::new(
+        j["target"][0].as_i64().expect("q") as i32,
+        j["target"][1].as_i64().expect("r") as i32,
+    );
     Problem {
         agent: j["agent"].as_u64().expect("agent") as usize,
         cell,
@@ -82,7 +115,12 @@ fn from_json(j: &Value) -> Problem {
                 })
                 .collect(),
         },
-        nbr_pos: j["dynamics"]["neighbours"].as_array().expect("nbrs").iter().map(f2).collect(),
+        nbr_pos: j["dynamics"]["neighbours"]
+            .as_array()
+            .expect("nbrs")
+            .iter()
+            .map(f2)
+            .collect(),
         links: c["connectivity"]
             .as_array()
             .expect("links")
@@ -103,7 +141,12 @@ fn from_json(j: &Value) -> Problem {
         } else {
             Robustness::Nominal
         },
-        rho: j["tightening"]["rho"].as_array().expect("rho").iter().map(|v| v.as_f64().expect("rho")).collect(),
+        rho: j["tightening"]["rho"]
+            .as_array()
+            .expect("rho")
+            .iter()
+            .map(|v| v.as_f64().expect("rho"))
+            .collect(),
         rho_c: j["tightening"]["rho_c"].as_f64().expect("rho_c"),
         solver: SolverOptions {
             tol_feas: j["solver"]["tol_feas"].as_f64().expect("tol"),
@@ -129,8 +172,17 @@ fn json_export_is_complete() {
     let ag = &model.agents[1];
     let nb = nbr_starts(&model, 1);
     let rho: Vec<f64> = (0..=12).map(|k| 0.001 * k as f64).collect();
-    let p = build(&model, 1, ag.start, ag.start_cell, Dir::NE, 0, &nb,
-        Tightening::Lipschitz { rho, rho_c: 0.01 }).expect("build");
+    let p = build(
+        &model,
+        1,
+        ag.start,
+        ag.start_cell,
+        Dir::NE,
+        0,
+        &nb,
+        Tightening::Lipschitz { rho, rho_c: 0.01 },
+    )
+    .expect("build");
     let j = instance_json(&p, "-2*x + a1 + a3 - sin(x - a1)^2");
     insta::assert_snapshot!(serde_json::to_string_pretty(&j).expect("json"));
     // Every number survives the round trip: the instance can be re-solved from the JSON.

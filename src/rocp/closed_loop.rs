@@ -77,7 +77,10 @@ impl ClosedLoop {
         self.end == End::Completed
             && self.in_terminal
             && self.min_corridor.as_ref().is_none_or(|m| m.value >= -tol)
-            && self.min_connectivity.as_ref().is_none_or(|m| m.value >= -tol)
+            && self
+                .min_connectivity
+                .as_ref()
+                .is_none_or(|m| m.value >= -tol)
             && self.min_input.as_ref().is_none_or(|m| m.value >= -tol)
     }
 }

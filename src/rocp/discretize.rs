@@ -81,7 +81,14 @@ pub fn even_substeps(s: u32) -> u32 {
 
 type Deriv = ([f64; 2], M2, M2);
 
-fn deriv(f: &dyn Coupling, nbrs: &[[f64; 2]], x: [f64; 2], phi: &M2, gam: &M2, u: [f64; 2]) -> Deriv {
+fn deriv(
+    f: &dyn Coupling,
+    nbrs: &[[f64; 2]],
+    x: [f64; 2],
+    phi: &M2,
+    gam: &M2,
+    u: [f64; 2],
+) -> Deriv {
     let fx = f.eval(x, nbrs);
     let j = f.jacobian_x(x, nbrs);
     let dphi = mat_mul(&j, phi);
@@ -133,8 +140,10 @@ pub fn rk4_step(
         for c in 0..2 {
             x[c] += dt / 6.0 * (k1.0[c] + 2.0 * k2.0[c] + 2.0 * k3.0[c] + k4.0[c]);
             for d in 0..2 {
-                phi[c][d] += dt / 6.0 * (k1.1[c][d] + 2.0 * k2.1[c][d] + 2.0 * k3.1[c][d] + k4.1[c][d]);
-                gam[c][d] += dt / 6.0 * (k1.2[c][d] + 2.0 * k2.2[c][d] + 2.0 * k3.2[c][d] + k4.2[c][d]);
+                phi[c][d] +=
+                    dt / 6.0 * (k1.1[c][d] + 2.0 * k2.1[c][d] + 2.0 * k3.1[c][d] + k4.1[c][d]);
+                gam[c][d] +=
+                    dt / 6.0 * (k1.2[c][d] + 2.0 * k2.2[c][d] + 2.0 * k3.2[c][d] + k4.2[c][d]);
             }
         }
         if i + 1 == s / 2 {
@@ -279,7 +288,12 @@ mod tests {
         for c in 0..2 {
             assert!((e.x[c] - r.x[c]).abs() < 1e-8);
             for d in 0..2 {
-                assert!((e.a[c][d] - r.a[c][d]).abs() < 1e-8, "{} {}", e.a[c][d], r.a[c][d]);
+                assert!(
+                    (e.a[c][d] - r.a[c][d]).abs() < 1e-8,
+                    "{} {}",
+                    e.a[c][d],
+                    r.a[c][d]
+                );
                 assert!((e.b[c][d] - r.b[c][d]).abs() < 1e-8);
             }
         }
@@ -290,7 +304,10 @@ mod tests {
         struct Nl;
         impl Coupling for Nl {
             fn eval(&self, x: [f64; 2], _n: &[[f64; 2]]) -> [f64; 2] {
-                [-2.0 * x[0] - x[1].sin().powi(2), -2.0 * x[1] + (x[0] * x[1]).cos()]
+                [
+                    -2.0 * x[0] - x[1].sin().powi(2),
+                    -2.0 * x[1] + (x[0] * x[1]).cos(),
+                ]
             }
             fn jacobian_x(&self, x: [f64; 2], _n: &[[f64; 2]]) -> M2 {
                 let s = (x[0] * x[1]).sin();

@@ -129,13 +129,17 @@ impl Problem {
     }
 
     /// Checks the shape and ranges of the instance (what `build` guarantees).
+    #[allow(clippy::result_large_err)]
     pub fn validate(&self) -> Result<(), Diagnostic> {
         let fin2 = |v: [f64; 2]| v[0].is_finite() && v[1].is_finite();
         if self.horizon == 0 {
             return Err(invalid("the horizon is empty (z must be < m)".into()));
         }
         if !(self.h.is_finite() && self.h > 0.0) {
-            return Err(invalid(format!("sampling period h = {} is not positive", self.h)));
+            return Err(invalid(format!(
+                "sampling period h = {} is not positive",
+                self.h
+            )));
         }
         if !fin2(self.x0) || !fin2(self.x_des) {
             return Err(invalid("a position is not finite".into()));
@@ -144,11 +148,21 @@ impl Problem {
             return Err(invalid(format!("u_max = {} is not positive", self.umax)));
         }
         if !(self.eps.is_finite() && self.eps > 0.0) {
-            return Err(invalid(format!("terminal radius ε = {} is not positive", self.eps)));
+            return Err(invalid(format!(
+                "terminal radius ε = {} is not positive",
+                self.eps
+            )));
         }
-        for (name, d, strict) in [("Q", self.q, false), ("R", self.r, true), ("P", self.p, true)] {
+        for (name, d, strict) in [
+            ("Q", self.q, false),
+            ("R", self.r, true),
+            ("P", self.p, true),
+        ] {
             if !fin2(d) || d.iter().any(|&v| if strict { v <= 0.0 } else { v < 0.0 }) {
-                return Err(invalid(format!("{name} = diag({}, {}) is out of range", d[0], d[1])));
+                return Err(invalid(format!(
+                    "{name} = diag({}, {}) is out of range",
+                    d[0], d[1]
+                )));
             }
         }
         if self.rho.len() != self.horizon + 1 {
@@ -162,14 +176,19 @@ impl Problem {
             || !self.rho_c.is_finite()
             || self.rho_c < 0.0
         {
-            return Err(invalid("a tightening radius is negative or not finite".into()));
+            return Err(invalid(
+                "a tightening radius is negative or not finite".into(),
+            ));
         }
         if self.nbr_pos.iter().any(|p| !fin2(*p)) {
             return Err(invalid("a neighbour position is not finite".into()));
         }
         for l in &self.links {
             if l.slot >= self.nbr_pos.len() || !l.radius.is_finite() || l.radius <= 0.0 {
-                return Err(invalid(format!("connectivity link to slot {} is malformed", l.slot)));
+                return Err(invalid(format!(
+                    "connectivity link to slot {} is malformed",
+                    l.slot
+                )));
             }
         }
         for hp in &self.corridor.halfplanes {
@@ -210,7 +229,7 @@ impl Problem {
 /// Builds the ROCP of `agent` for the transition from `cell` in direction `dir`, at sample `z`
 /// (horizon m − z), from position `x0`, with the neighbours (in the order of
 /// `Agent::neighbours`) at `nbr_pos`.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::result_large_err)]
 pub fn build(
     model: &Model,
     agent: usize,
@@ -285,7 +304,10 @@ pub fn build(
     let mut links = Vec::new();
     for (slot, &j) in ag.neighbours.iter().enumerate() {
         let Some(aj) = model.agents.get(j) else {
-            return Err(invalid(format!("neighbour index {j} of agent `{}`", ag.name)));
+            return Err(invalid(format!(
+                "neighbour index {j} of agent `{}`",
+                ag.name
+            )));
         };
         links.push(Link {
             slot,

@@ -255,12 +255,15 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
             let ev = match inf.evidence {
                 Evidence::EmptySet => "a tightened constraint set is empty".to_string(),
                 Evidence::PrimalInfeasible => "clarabel proved the SOCP primal infeasible".into(),
-                Evidence::Slack => format!(
-                    "SCP converged with dynamics slack {}",
-                    sig(inf.slack, 4)
-                ),
+                Evidence::Slack => {
+                    format!("SCP converged with dynamics slack {}", sig(inf.slack, 4))
+                }
             };
-            let _ = writeln!(s, "outcome: infeasible after {} SCP iterations ({ev})", inf.iterations);
+            let _ = writeln!(
+                s,
+                "outcome: infeasible after {} SCP iterations ({ev})",
+                inf.iterations
+            );
             let _ = writeln!(s, "  binding: {}", binding_text(&inf.binding));
         }
         Outcome::SolverFailure { status, iterations } => {
@@ -276,7 +279,9 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
 /// The complete instance as JSON (schema `mitlc.rocp.v1`, `docs/rocp-json.md`).
 pub fn instance_json(p: &Problem, dynamics_text: &str) -> Value {
     let (method, substeps) = match p.discretization {
-        Discretization::Rk4 { substeps } => ("rk4", Some(super::discretize::even_substeps(substeps))),
+        Discretization::Rk4 { substeps } => {
+            ("rk4", Some(super::discretize::even_substeps(substeps)))
+        }
         Discretization::Affine => ("affine_exact", None),
     };
     json!({
@@ -336,7 +341,10 @@ pub fn explain_infeasible(
     inf: &Infeasibility,
 ) -> Diagnostic {
     let Some(ag) = model.agents.get(agent) else {
-        return Diagnostic::error("E0530", format!("invalid ROCP instance: agent index {agent}"));
+        return Diagnostic::error(
+            "E0530",
+            format!("invalid ROCP instance: agent index {agent}"),
+        );
     };
     let tr = format!(
         "agent `{}` cannot move from {} to {} ({}) in T = {}",
@@ -459,7 +467,9 @@ pub fn explain_infeasible(
     };
     d.with_note(match inf.evidence {
         Evidence::EmptySet => "evidence: a tightened constraint set is empty".to_string(),
-        Evidence::PrimalInfeasible => "evidence: clarabel proved the convex subproblem infeasible".into(),
+        Evidence::PrimalInfeasible => {
+            "evidence: clarabel proved the convex subproblem infeasible".into()
+        }
         Evidence::Slack => format!(
             "evidence: sequential convex programming converged with dynamics slack {}",
             sig(inf.slack, 4)
@@ -468,7 +478,13 @@ pub fn explain_infeasible(
 }
 
 /// A diagnostic for a solver failure (never an infeasibility claim).
-pub fn explain_solver_failure(model: &Model, agent: usize, p: &Problem, status: &str, iterations: u32) -> Diagnostic {
+pub fn explain_solver_failure(
+    model: &Model,
+    agent: usize,
+    p: &Problem,
+    status: &str,
+    iterations: u32,
+) -> Diagnostic {
     let mut d = Diagnostic::error(
         "E0549",
         format!(
@@ -478,7 +494,9 @@ pub fn explain_solver_failure(model: &Model, agent: usize, p: &Problem, status: 
             p.dir.name()
         ),
     )
-    .with_note(format!("after {iterations} SCP iterations; this says nothing about feasibility"));
+    .with_note(format!(
+        "after {iterations} SCP iterations; this says nothing about feasibility"
+    ));
     if let Some(ag) = model.agents.get(agent) {
         d = d.at(ag.name_span, format!("agent `{}`", ag.name));
         if let Some(sp) = ag.controller.solver.scp_max_iter.span {

@@ -1,9 +1,7 @@
 //! Sequential convex programming for the ROCP (SEMANTICS §6), its outcome, and the
 //! identification of the binding constraint when it is infeasible.
 
-use super::discretize::{
-    mat_vec, rk4_step, AffineMap, Discretization, Step, INNER, M2,
-};
+use super::discretize::{mat_vec, rk4_step, AffineMap, Discretization, Step, INNER, M2};
 use super::problem::Problem;
 use super::socp::{assemble, Layout, Lin, Socp, SocpResult};
 use crate::dynamics::Coupling;
@@ -99,7 +97,10 @@ pub enum Outcome {
     /// clarabel did not solve a subproblem (`NumericalError`, `InsufficientProgress`,
     /// `MaxIterations`, ...) or SCP hit a limit (`ScpMaxIterations`,
     /// `ScpTrustRegionCollapsed`). Never a statement about feasibility.
-    SolverFailure { status: String, iterations: u32 },
+    SolverFailure {
+        status: String,
+        iterations: u32,
+    },
 }
 
 impl Outcome {
@@ -144,9 +145,7 @@ impl<'a> Discrete<'a> {
             (None, Discretization::Rk4 { substeps }) => {
                 rk4_step(self.f, &self.p.nbr_pos, x, u, self.p.h, substeps)
             }
-            (None, Discretization::Affine) => {
-                rk4_step(self.f, &self.p.nbr_pos, x, u, self.p.h, 4)
-            }
+            (None, Discretization::Affine) => rk4_step(self.f, &self.p.nbr_pos, x, u, self.p.h, 4),
         }
     }
 
@@ -191,7 +190,11 @@ fn lin_of(s: &Step, x: [f64; 2], u: [f64; 2]) -> Lin {
         a: s.a,
         b: s.b,
         c: off(s.x, &s.a, &s.b),
-        inner: s.inner.iter().map(|i| (i.a, i.b, off(i.x, &i.a, &i.b))).collect(),
+        inner: s
+            .inner
+            .iter()
+            .map(|i| (i.a, i.b, off(i.x, &i.a, &i.b)))
+            .collect(),
     }
 }
 
@@ -211,7 +214,10 @@ pub fn cost_of(p: &Problem, xs: &[[f64; 2]], us: &[[f64; 2]]) -> f64 {
     let mut j = 0.0;
     for (k, u) in us.iter().enumerate() {
         let e = [xs[k][0] - p.x_des[0], xs[k][1] - p.x_des[1]];
-        j += (p.q[0] * e[0] * e[0] + p.q[1] * e[1] * e[1] + p.r[0] * u[0] * u[0] + p.r[1] * u[1] * u[1])
+        j += (p.q[0] * e[0] * e[0]
+            + p.q[1] * e[1] * e[1]
+            + p.r[0] * u[0] * u[0]
+            + p.r[1] * u[1] * u[1])
             * p.h;
     }
     if let Some(x) = xs.get(us.len()) {
@@ -344,9 +350,10 @@ fn lin_close(a: &[Lin], b: &[Lin]) -> bool {
                 && close_m(&l.b, &m.b)
                 && close_v(&l.c, &m.c)
                 && l.inner.len() == m.inner.len()
-                && l.inner.iter().zip(&m.inner).all(|(x, y)| {
-                    close_m(&x.0, &y.0) && close_m(&x.1, &y.1) && close_v(&x.2, &y.2)
-                })
+                && l.inner
+                    .iter()
+                    .zip(&m.inner)
+                    .all(|(x, y)| close_m(&x.0, &y.0) && close_m(&x.1, &y.1) && close_v(&x.2, &y.2))
         })
 }
 
@@ -395,12 +402,6 @@ enum Sub {
     Stop(Core),
 }
 
-fn trace(msg: impl FnOnce() -> String) {
-    if std::env::var_os("ROCP_TRACE").is_some() {
-        eprintln!("{}", msg());
-    }
-}
-
 #[allow(clippy::too_many_arguments)]
 fn subproblem(
     p: &Problem,
@@ -419,7 +420,6 @@ fn subproblem(
     let (z, nu_max) = match socp.solve(p, lay, data) {
         SocpResult::Solved(z, nu) => (z, nu),
         SocpResult::PrimalInfeasible => {
-            trace(|| format!("it {iterations} primal infeasible"));
             return Sub::Stop(Core::Infeasible {
                 last_u: us.to_vec(),
                 evidence: Evidence::PrimalInfeasible,
@@ -428,7 +428,6 @@ fn subproblem(
             });
         }
         SocpResult::Failed(status) => {
-            trace(|| format!("it {iterations} failed {status}"));
             return Sub::Stop(Core::Failure { status, iterations });
         }
     };
@@ -596,12 +595,6 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
         } else {
             1.0
         };
-        trace(|| {
-            format!(
-                "it {iterations} merit {merit:.6e} model {:.6e} new {:.6e} slack {:.3e} defect {:.3e} viol {:.3e} step {:.3e} tau {tau:.3e} ratio {ratio:.3}",
-                cand.model_merit, cand.merit, cand.slack, cand.defect, cand.viol, max_diff(&us, &cand.us)
-            )
-        });
         // Second-order correction of a poor step, once.
         if ratio < 0.1 && pred > tiny && iterations < p.solver.scp_max_iter {
             iterations += 1;
@@ -611,7 +604,6 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
             ) {
                 Sub::Ok(c2) => {
                     let r2 = (merit - c2.merit) / pred;
-                    trace(|| format!("it {iterations} correction: new {:.6e} ratio {r2:.3}", c2.merit));
                     if r2 > ratio {
                         ratio = r2;
                         cand = c2;
@@ -639,8 +631,8 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
             defect = cand.defect;
             viol = cand.viol;
             merit = cand.merit;
-            let stationary = !restoring
-                && (step <= p.solver.scp_tol || ((same || pred <= tiny) && tr_inactive));
+            let stationary =
+                !restoring && (step <= p.solver.scp_tol || ((same || pred <= tiny) && tr_inactive));
             // A slack that stays put over four unrestricted steps has converged even when the
             // iterates still creep (SCP converges linearly when the slack is nonzero).
             if tr_inactive {

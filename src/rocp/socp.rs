@@ -13,6 +13,9 @@
 //! The pattern depends only on N, the number of half-planes and links and the midpoint flag,
 //! so successive iterations only rewrite the values of `A` and `b` (`update_A`, `update_b`).
 
+// The assembly walks parallel arrays (linearizations, guesses, rows) by index on purpose.
+#![allow(clippy::needless_range_loop)]
+
 use super::discretize::M2;
 use super::problem::Problem;
 use clarabel::algebra::CscMatrix;
@@ -176,8 +179,7 @@ pub fn assemble(
                         hp.a[0] * bm[0][0] + hp.a[1] * bm[1][0],
                         hp.a[0] * bm[0][1] + hp.a[1] * bm[1][1],
                     ];
-                    let mut rhs =
-                        p.corridor_rhs(hp.b, k + 1) - (hp.a[0] * cm[0] + hp.a[1] * cm[1]);
+                    let mut rhs = p.corridor_rhs(hp.b, k + 1) - (hp.a[0] * cm[0] + hp.a[1] * cm[1]);
                     for c in 0..2 {
                         if k >= 1 {
                             trip.push((row, lay.x(k, c), ax[c]));
@@ -244,7 +246,7 @@ pub fn assemble(
 /// is the same for every call with the same set of positions.
 fn csc(nrows: usize, ncols: usize, trip: &[(usize, usize, f64)]) -> CscMatrix<f64> {
     let mut t: Vec<(usize, usize, f64)> = trip.iter().map(|&(r, c, v)| (c, r, v)).collect();
-    t.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    t.sort_by_key(|a| (a.0, a.1));
     let mut colptr = vec![0usize; ncols + 1];
     for &(c, _, _) in &t {
         colptr[c + 1] += 1;
@@ -365,16 +367,6 @@ impl Socp {
             return SocpResult::Failed("SetupError".into());
         };
         s.solve();
-        if std::env::var_os("ROCP_TRACE").is_some() {
-            eprintln!(
-                "socp reused {reused} status {:?} ipm iterations {} time {:.3} ms rows {} nnz {}",
-                s.solution.status,
-                s.solution.iterations,
-                s.solution.solve_time * 1e3,
-                data.nrows,
-                a.nzval.len()
-            );
-        }
         match s.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
                 let n_eq = 2 * lay.n;

@@ -31,9 +31,7 @@ pub fn model_with(starts: &[[f64; 2]], umax: f64, h: (i128, i128)) -> Model {
     for (i, s) in starts.iter().enumerate() {
         let base = 100 * (i + 1);
         let neighbours: Vec<usize> = (0..starts.len())
-            .filter(|&j| {
-                j != i && ((starts[j][0] - s[0]).hypot(starts[j][1] - s[1])) <= 18.0
-            })
+            .filter(|&j| j != i && ((starts[j][0] - s[0]).hypot(starts[j][1] - s[1])) <= 18.0)
             .collect();
         agents.push(Agent {
             name: format!("a{}", i + 1),
