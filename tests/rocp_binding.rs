@@ -389,3 +389,51 @@ fn builder_errors_are_diagnostics() {
     .expect_err("nan");
     assert_eq!(e.code, "E0530");
 }
+
+/// A coupling that returns NaN.
+struct Broken;
+impl Coupling for Broken {
+    fn eval(&self, _x: [f64; 2], _n: &[[f64; 2]]) -> [f64; 2] {
+        [f64::NAN, 0.0]
+    }
+    fn jacobian_x(&self, _x: [f64; 2], _n: &[[f64; 2]]) -> [[f64; 2]; 2] {
+        [[f64::NAN, 0.0], [0.0, 0.0]]
+    }
+}
+
+#[test]
+fn solver_failures_and_limits_are_never_infeasibility() {
+    let model = paper_model(60.0);
+    let ag = &model.agents[0];
+    let nb = nbr_starts(&model, 0);
+    let mut p = build(
+        &model,
+        0,
+        ag.start,
+        ag.start_cell,
+        Dir::NE,
+        0,
+        &nb,
+        Tightening::Nominal,
+    )
+    .expect("build");
+    match solve(&p, &Broken, None) {
+        Outcome::SolverFailure { status, .. } => assert_eq!(status, "NonFiniteDynamics"),
+        o => panic!("{o:?}"),
+    }
+    // One SCP iteration is not enough for the nonlinear coupling: a limit, reported as such.
+    p.solver.scp_max_iter = 1;
+    match solve(&p, &paper_coupling(0), None) {
+        Outcome::SolverFailure { status, iterations } => {
+            assert_eq!(status, "ScpMaxIterations");
+            assert_eq!(iterations, 1);
+        }
+        o => panic!("{o:?}"),
+    }
+    // A malformed instance is refused without a panic.
+    p.rho.pop();
+    assert!(matches!(
+        solve(&p, &Zero, None),
+        Outcome::SolverFailure { .. }
+    ));
+}

@@ -191,3 +191,14 @@ fn json_export_is_complete() {
     let f = paper_coupling(1);
     assert_eq!(solve(&q, &f, None), solve(&p, &f, None));
 }
+
+#[test]
+fn every_rocp_error_code_has_its_explanation() {
+    for code in [
+        "E0530", "E0531", "E0532", "E0540", "E0541", "E0542", "E0543", "E0544", "E0549",
+    ] {
+        let path = format!("{}/docs/errors/{code}.md", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(text.starts_with(&format!("# {code}: ")), "{path}");
+    }
+}

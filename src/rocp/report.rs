@@ -19,6 +19,9 @@ pub fn sig(x: f64, digits: usize) -> String {
     if x == 0.0 {
         return "0".into();
     }
+    if x.abs() < 1e-4 || x.abs() >= 1e9 {
+        return format!("{:.*e}", digits.saturating_sub(1), x);
+    }
     let mag = x.abs().log10().floor() as i32;
     let decimals = (digits as i32 - 1 - mag).max(0) as usize;
     let factor = 10f64.powi(digits as i32 - 1 - mag);
@@ -394,14 +397,22 @@ pub fn explain_infeasible(
                 "E0542",
                 format!("{tr}: connectivity with a neighbour would break"),
             )
-            .at(ag.sensing_span, format!("sensing radius {} here", sig(ag.sensing, 4)))
-            .with_note(format!(
-                "the closest trajectory found is {} from the neighbour at t = {}, the radius is {}",
-                sig(*distance, 4),
-                sig(*sample as f64 * p.h, 4),
-                sig(*radius, 4)
-            ))
-            .with_note("without the connectivity constraint the transition is feasible");
+            .at(ag.sensing_span, format!("sensing radius {} here", sig(ag.sensing, 4)));
+            d = if inf.evidence == Evidence::EmptySet {
+                d.with_note(format!(
+                    "the terminal set of the target cell lies at least {} from the neighbour, beyond the radius {}",
+                    sig(*distance, 4),
+                    sig(*radius, 4)
+                ))
+            } else {
+                d.with_note(format!(
+                    "the closest trajectory found is {} from the neighbour at t = {}, the radius is {}",
+                    sig(*distance, 4),
+                    sig(*sample as f64 * p.h, 4),
+                    sig(*radius, 4)
+                ))
+                .with_note("without the connectivity constraint the transition is feasible")
+            };
             if let Some(aj) = j.and_then(|j| model.agents.get(j)) {
                 d = d
                     .with_label(aj.start_span, format!("neighbour `{}`", aj.name))

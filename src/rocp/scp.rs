@@ -416,6 +416,22 @@ fn subproblem(
     iterations: u32,
 ) -> Sub {
     let n = lay.n;
+    let finite_m = |m: &M2| m.iter().flatten().all(|v| v.is_finite());
+    let finite_v = |v: &[f64; 2]| v[0].is_finite() && v[1].is_finite();
+    let finite = lins.iter().all(|l| {
+        finite_m(&l.a)
+            && finite_m(&l.b)
+            && finite_v(&l.c)
+            && l.inner
+                .iter()
+                .all(|(a, b, c)| finite_m(a) && finite_m(b) && finite_v(c))
+    }) && us.iter().chain(xs).all(finite_v);
+    if !finite {
+        return Sub::Stop(Core::Failure {
+            status: "NonFiniteDynamics".into(),
+            iterations,
+        });
+    }
     let data = assemble(p, lay, lins, us, xs, delta);
     let (z, nu_max) = match socp.solve(p, lay, data) {
         SocpResult::Solved(z, nu) => (z, nu),
@@ -890,6 +906,12 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
     let big = 100.0 * (p.umax + reach / p.t_z() + drift);
+    if !big.is_finite() {
+        return Binding::Terminal {
+            distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
+            eps: p.terminal_radius(),
+        };
+    }
     let with_umax = |u: f64| {
         let mut q = p.clone();
         q.umax = u;
