@@ -58,9 +58,10 @@ fn zero_drift_feasibility_flips_at_the_analytic_input_threshold() {
                     panic!("binding {:?}", inf.binding)
                 };
                 assert_eq!(umax, p.umax);
-                // Bisection gives a feasible bound within 1e-4 (relative) of the threshold.
+                // Bisection gives a bound found feasible within 1e-4 (relative) above the
+                // threshold; below it only by the feasibility tolerance (1e-6·scale).
                 assert!(
-                    needed >= thr * (1.0 - 1e-6) && needed <= thr * (1.0 + 3e-4),
+                    needed >= thr * (1.0 - 1e-5) && needed <= thr * (1.0 + 3e-4),
                     "{needed} vs {thr}"
                 );
                 let diag = explain_infeasible(&below, 0, &p, &inf);

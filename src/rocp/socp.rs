@@ -353,6 +353,9 @@ impl Socp {
                 .tol_gap_rel(p.solver.tol_gap)
                 .presolve_enable(false)
                 .input_sparse_dropzeros(false)
+                // Iterative refinement halves the speed and is not needed at these sizes: the
+                // results are checked on the nonlinear prediction anyway.
+                .iterative_refinement_enable(false)
                 .build();
             let settings = match settings {
                 Ok(s) => s,
