@@ -1,0 +1,390 @@
+//! The convex subproblem of one SCP iteration as a clarabel SOCP with a fixed sparsity pattern.
+//!
+//! Variables `z = [u_0..u_{N-1}, x_1..x_N, s⁺_0..s⁺_{N-1}, s⁻_0..s⁻_{N-1}, σ_0..σ_{N-1},
+//! w_1..w_N]` (σ only with interior checks; w is the penalized excess of the state trust region, so
+//! that the trust region never makes a subproblem infeasible). Constraints, in cone order:
+//! 1. zero cone: linearized dynamics `x_{k+1} = A_k x_k + B_k u_k + c_k + s⁺_k − s⁻_k`;
+//! 2. nonnegative: trust region `|u_k − ū_k|_∞ ≤ Δ_u`, `|x_k − x̄_k|_∞ ≤ Δ_x + w_k`, `w ≥ 0`, `s⁺, s⁻ ≥ 0`, corridor at the samples
+//!    `a·x_k ≤ b − ρ(k)` (k = 1..N), corridor at the linearized interior points of every
+//!    period `a·x_{k+j/S} − σ_k ≤ b − ρ(k+1)` and `σ ≥ 0`;
+//! 3. second-order cones: `‖u_k‖ ≤ u_max`, `‖x_k − x_j‖ ≤ r_j − ρ_c` (k = 1..N, every link),
+//!    `‖x_N − x_des‖ ≤ ε − ρ(N)`.
+//!
+//! The pattern depends only on N, the number of half-planes and links and the midpoint flag,
+//! so successive iterations only rewrite the values of `A` and `b` (`update_A`, `update_b`).
+
+// The assembly walks parallel arrays (linearizations, guesses, rows) by index on purpose.
+#![allow(clippy::needless_range_loop)]
+
+use super::discretize::M2;
+use super::problem::Problem;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// The linearization of one sampling period: `x_{k+1} ≈ a x_k + b u_k + c`, and likewise at the
+/// interior points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lin {
+    pub a: M2,
+    pub b: M2,
+    pub c: [f64; 2],
+    pub inner: Vec<(M2, M2, [f64; 2])>,
+}
+
+/// Index map of the variables.
+#[derive(Clone, Copy, Debug)]
+pub struct Layout {
+    pub n: usize,
+    /// Interior corridor checks per period (0: none).
+    pub inner: usize,
+    pub mid: bool,
+    pub nvar: usize,
+}
+
+impl Layout {
+    pub fn new(n: usize, inner: usize) -> Layout {
+        let mid = inner > 0;
+        Layout {
+            n,
+            inner,
+            mid,
+            nvar: 9 * n + if mid { n } else { 0 },
+        }
+    }
+    pub fn u(&self, k: usize, c: usize) -> usize {
+        2 * k + c
+    }
+    /// `k` in 1..=N.
+    pub fn x(&self, k: usize, c: usize) -> usize {
+        2 * self.n + 2 * (k - 1) + c
+    }
+    pub fn sp(&self, k: usize, c: usize) -> usize {
+        4 * self.n + 2 * k + c
+    }
+    pub fn sn(&self, k: usize, c: usize) -> usize {
+        6 * self.n + 2 * k + c
+    }
+    pub fn sig(&self, k: usize) -> usize {
+        8 * self.n + k
+    }
+    /// Trust-region excess of `x_{k+1}`, k in 0..N.
+    pub fn w(&self, k: usize) -> usize {
+        8 * self.n + if self.mid { self.n } else { 0 } + k
+    }
+}
+
+/// The data of one subproblem.
+pub struct Data {
+    /// `(row, col, value)`, in a fixed order with a fixed set of positions.
+    pub trip: Vec<(usize, usize, f64)>,
+    pub b: Vec<f64>,
+    pub cones: Vec<SupportedConeT<f64>>,
+    pub nrows: usize,
+}
+
+/// Assembles the constraints around the guess `(ubar, Δ)` with the linearizations `lin`.
+pub fn assemble(
+    p: &Problem,
+    lay: &Layout,
+    lin: &[Lin],
+    ubar: &[[f64; 2]],
+    xbar: &[[f64; 2]],
+    delta: (f64, f64),
+) -> Data {
+    let (du, dx) = delta;
+    let n = lay.n;
+    let mut trip = Vec::with_capacity(32 * n);
+    let mut b = Vec::new();
+    let mut row = 0usize;
+    // 1. dynamics
+    for k in 0..n {
+        let l = &lin[k];
+        for r in 0..2 {
+            trip.push((row, lay.x(k + 1, r), 1.0));
+            let mut rhs = l.c[r];
+            for c in 0..2 {
+                if k >= 1 {
+                    trip.push((row, lay.x(k, c), -l.a[r][c]));
+                } else {
+                    rhs += l.a[r][c] * p.x0[c];
+                }
+                trip.push((row, lay.u(k, c), -l.b[r][c]));
+            }
+            trip.push((row, lay.sp(k, r), -1.0));
+            trip.push((row, lay.sn(k, r), 1.0));
+            b.push(rhs);
+            row += 1;
+        }
+    }
+    let n_eq = row;
+    // 2. nonnegative orthant
+    for k in 0..n {
+        for c in 0..2 {
+            trip.push((row, lay.u(k, c), 1.0));
+            b.push(ubar[k][c] + du);
+            row += 1;
+            trip.push((row, lay.u(k, c), -1.0));
+            b.push(du - ubar[k][c]);
+            row += 1;
+        }
+    }
+    for k in 1..=n {
+        for c in 0..2 {
+            trip.push((row, lay.x(k, c), 1.0));
+            trip.push((row, lay.w(k - 1), -1.0));
+            b.push(xbar[k][c] + dx);
+            row += 1;
+            trip.push((row, lay.x(k, c), -1.0));
+            trip.push((row, lay.w(k - 1), -1.0));
+            b.push(dx - xbar[k][c]);
+            row += 1;
+        }
+    }
+    for k in 0..n {
+        trip.push((row, lay.w(k), -1.0));
+        b.push(0.0);
+        row += 1;
+    }
+    for k in 0..n {
+        for c in 0..2 {
+            trip.push((row, lay.sp(k, c), -1.0));
+            b.push(0.0);
+            row += 1;
+            trip.push((row, lay.sn(k, c), -1.0));
+            b.push(0.0);
+            row += 1;
+        }
+    }
+    for k in 1..=n {
+        for hp in &p.corridor.halfplanes {
+            trip.push((row, lay.x(k, 0), hp.a[0]));
+            trip.push((row, lay.x(k, 1), hp.a[1]));
+            b.push(p.corridor_rhs(hp.b, k));
+            row += 1;
+        }
+    }
+    if lay.mid {
+        for k in 0..n {
+            let l = &lin[k];
+            for (am, bm, cm) in l.inner.iter().take(lay.inner) {
+                for hp in &p.corridor.halfplanes {
+                    // a·(A_j x_k + B_j u_k + c_j) − σ_k ≤ b − ρ(k+1) − backoff
+                    let ax = [
+                        hp.a[0] * am[0][0] + hp.a[1] * am[1][0],
+                        hp.a[0] * am[0][1] + hp.a[1] * am[1][1],
+                    ];
+                    let bu = [
+                        hp.a[0] * bm[0][0] + hp.a[1] * bm[1][0],
+                        hp.a[0] * bm[0][1] + hp.a[1] * bm[1][1],
+                    ];
+                    let mut rhs = p.corridor_rhs(hp.b, k + 1) - (hp.a[0] * cm[0] + hp.a[1] * cm[1]);
+                    for c in 0..2 {
+                        if k >= 1 {
+                            trip.push((row, lay.x(k, c), ax[c]));
+                        } else {
+                            rhs -= ax[c] * p.x0[c];
+                        }
+                        trip.push((row, lay.u(k, c), bu[c]));
+                    }
+                    trip.push((row, lay.sig(k), -1.0));
+                    b.push(rhs);
+                    row += 1;
+                }
+            }
+        }
+        for k in 0..n {
+            trip.push((row, lay.sig(k), -1.0));
+            b.push(0.0);
+            row += 1;
+        }
+    }
+    let n_nn = row - n_eq;
+    // 3. second-order cones
+    let mut cones = vec![
+        SupportedConeT::ZeroConeT(n_eq),
+        SupportedConeT::NonnegativeConeT(n_nn),
+    ];
+    for k in 0..n {
+        b.push(p.umax);
+        for c in 0..2 {
+            trip.push((row + 1 + c, lay.u(k, c), -1.0));
+            b.push(0.0);
+        }
+        row += 3;
+        cones.push(SupportedConeT::SecondOrderConeT(3));
+    }
+    for k in 1..=n {
+        for l in &p.links {
+            let xj = p.nbr_pos[l.slot];
+            b.push(p.link_radius(l.radius));
+            for c in 0..2 {
+                trip.push((row + 1 + c, lay.x(k, c), -1.0));
+                b.push(-xj[c]);
+            }
+            row += 3;
+            cones.push(SupportedConeT::SecondOrderConeT(3));
+        }
+    }
+    b.push(p.terminal_radius());
+    for c in 0..2 {
+        trip.push((row + 1 + c, lay.x(n, c), -1.0));
+        b.push(-p.x_des[c]);
+    }
+    row += 3;
+    cones.push(SupportedConeT::SecondOrderConeT(3));
+    Data {
+        trip,
+        b,
+        cones,
+        nrows: row,
+    }
+}
+
+/// CSC from triplets with distinct positions; the order of `nzval` is by (column, row), so it
+/// is the same for every call with the same set of positions.
+fn csc(nrows: usize, ncols: usize, trip: &[(usize, usize, f64)]) -> CscMatrix<f64> {
+    let mut t: Vec<(usize, usize, f64)> = trip.iter().map(|&(r, c, v)| (c, r, v)).collect();
+    t.sort_by_key(|a| (a.0, a.1));
+    let mut colptr = vec![0usize; ncols + 1];
+    for &(c, _, _) in &t {
+        colptr[c + 1] += 1;
+    }
+    for c in 0..ncols {
+        colptr[c + 1] += colptr[c];
+    }
+    let rowval = t.iter().map(|x| x.1).collect();
+    let nzval = t.iter().map(|x| x.2).collect();
+    CscMatrix::new(nrows, ncols, colptr, rowval, nzval)
+}
+
+/// The quadratic cost `½ zᵀ P z + qᵀ z` (up to a constant) with the slack weight `lambda`.
+fn cost(p: &Problem, lay: &Layout, lambda: f64) -> (CscMatrix<f64>, Vec<f64>) {
+    let n = lay.n;
+    let mut trip = Vec::new();
+    let mut q = vec![0.0; lay.nvar];
+    for k in 0..n {
+        for c in 0..2 {
+            trip.push((lay.u(k, c), lay.u(k, c), 2.0 * p.r[c] * p.h));
+        }
+    }
+    for k in 1..=n {
+        for c in 0..2 {
+            let w = if k < n { p.q[c] * p.h } else { p.p[c] };
+            trip.push((lay.x(k, c), lay.x(k, c), 2.0 * w));
+            q[lay.x(k, c)] = -2.0 * w * p.x_des[c];
+        }
+    }
+    for k in 0..n {
+        for c in 0..2 {
+            q[lay.sp(k, c)] = lambda;
+            q[lay.sn(k, c)] = lambda;
+        }
+        if lay.mid {
+            q[lay.sig(k)] = lambda;
+        }
+        q[lay.w(k)] = lambda;
+    }
+    (csc(lay.nvar, lay.nvar, &trip), q)
+}
+
+/// The result of one SOCP.
+pub enum SocpResult {
+    /// Primal solution and the largest multiplier of the dynamics equalities.
+    Solved(Vec<f64>, f64),
+    PrimalInfeasible,
+    Failed(String),
+}
+
+/// A clarabel solver kept across SCP iterations (the pattern is fixed).
+pub struct Socp {
+    solver: Option<DefaultSolver<f64>>,
+    /// Set when clarabel refused a data update; every later iteration rebuilds.
+    rebuild: bool,
+    lambda: f64,
+    /// The slack weight changed since the solver was set up.
+    lambda_changed: bool,
+}
+
+impl Socp {
+    pub fn new(lambda: f64) -> Socp {
+        Socp {
+            solver: None,
+            rebuild: false,
+            lambda,
+            lambda_changed: false,
+        }
+    }
+
+    pub fn lambda(&self) -> f64 {
+        self.lambda
+    }
+
+    /// Changes the slack weight (a `q` update on the next solve).
+    pub fn set_lambda(&mut self, lambda: f64) {
+        if lambda != self.lambda {
+            self.lambda = lambda;
+            self.lambda_changed = true;
+        }
+    }
+
+    pub fn solve(&mut self, p: &Problem, lay: &Layout, data: Data) -> SocpResult {
+        let a = csc(data.nrows, lay.nvar, &data.trip);
+        let mut reused = false;
+        if !self.rebuild {
+            if let Some(s) = self.solver.as_mut() {
+                let q_ok = !self.lambda_changed || s.update_q(&cost(p, lay, self.lambda).1).is_ok();
+                if q_ok && s.update_A(&a.nzval).is_ok() && s.update_b(&data.b).is_ok() {
+                    reused = true;
+                } else {
+                    self.rebuild = true;
+                }
+            }
+        }
+        self.lambda_changed = false;
+        if !reused {
+            let (pm, q) = cost(p, lay, self.lambda);
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                .max_iter(p.solver.max_iter)
+                .tol_feas(p.solver.tol_feas)
+                .tol_gap_abs(p.solver.tol_gap)
+                .tol_gap_rel(p.solver.tol_gap)
+                .presolve_enable(false)
+                .input_sparse_dropzeros(false)
+                // Iterative refinement halves the speed and is not needed at these sizes: the
+                // results are checked on the nonlinear prediction anyway.
+                .iterative_refinement_enable(false)
+                .build();
+            let settings = match settings {
+                Ok(s) => s,
+                Err(e) => return SocpResult::Failed(format!("SettingsError: {e}")),
+            };
+            match DefaultSolver::new(&pm, &q, &a, &data.b, &data.cones, settings) {
+                Ok(s) => self.solver = Some(s),
+                Err(e) => return SocpResult::Failed(format!("SetupError: {e}")),
+            }
+        }
+        let Some(s) = self.solver.as_mut() else {
+            return SocpResult::Failed("SetupError".into());
+        };
+        s.solve();
+        match s.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let n_eq = 2 * lay.n;
+                let nu = s
+                    .solution
+                    .z
+                    .iter()
+                    .take(n_eq)
+                    .fold(0.0f64, |m, v| m.max(v.abs()));
+                SocpResult::Solved(s.solution.x.clone(), nu)
+            }
+            // Only a full-accuracy certificate counts as infeasibility; a reduced-accuracy one
+            // is reported as a solver failure.
+            SolverStatus::PrimalInfeasible => SocpResult::PrimalInfeasible,
+            st => SocpResult::Failed(format!("{st:?}")),
+        }
+    }
+}
