@@ -14,6 +14,7 @@ pub mod span;
 pub mod check;
 pub mod syntax;
 
+pub mod abstraction;
 pub mod dynamics;
 pub mod emit;
 pub mod mitl;

@@ -1,0 +1,902 @@
+//! The search itself: per-agent relaxed products (heuristics), then for each component of the
+//! neighbour graph an iterative-deepening, heuristically pruned breadth-first search for the
+//! preferred accepting lasso (see `docs/search.md` for the definition it computes).
+
+use super::fx::{self, FxHashMap, StateTable};
+use super::tba::AgentAutomaton;
+use super::{Limit, NoPlanReason};
+use crate::abstraction::{Abstraction, TransitionKey};
+use crate::geometry::{Dir, Grid, Hex};
+use crate::mitl::Letter;
+use crate::model::Model;
+use std::time::Instant;
+
+pub(crate) const INF: u32 = u32::MAX;
+/// States per prefetch batch.
+const CHUNK: usize = 512;
+
+/// Why a search pass stopped early.
+#[derive(Debug)]
+pub(crate) enum Stop {
+    Limit(Limit),
+}
+
+pub(crate) struct Budget {
+    pub start: Instant,
+    pub max_states: u64,
+    pub max_seconds: f64,
+    pub explored: u64,
+    pub joint: u64,
+    pub relaxed: u64,
+    pub iterations: u64,
+    pub cycle_tests: u64,
+}
+
+impl Budget {
+    #[inline]
+    fn tick(&mut self) -> Result<(), Stop> {
+        self.explored += 1;
+        if self.explored > self.max_states {
+            return Err(Stop::Limit(Limit::States));
+        }
+        if self.explored % 256 == 0 && self.start.elapsed().as_secs_f64() > self.max_seconds {
+            return Err(Stop::Limit(Limit::Seconds));
+        }
+        Ok(())
+    }
+}
+
+/// The product of one agent's automaton with the geometric WTS (every move to an adjacent cell
+/// of W): an over-approximation of the agent's part of any joint run, whatever the context.
+pub(crate) struct Relaxed {
+    pub table: StateTable,
+    pub pred_off: Vec<u32>,
+    pub pred: Vec<u32>,
+    /// Steps to a state on an accepting cycle of the relaxed product (`INF`: none).
+    pub to_goal: Vec<u32>,
+    back: FxHashMap<u32, Vec<u32>>,
+}
+
+impl Relaxed {
+    pub fn node(&self, cell: u32, tba: u32) -> Option<u32> {
+        self.table.find(&[cell, tba])
+    }
+
+    /// Steps from each node to `target` (backward BFS), cached.
+    fn back_to(&mut self, target: u32) -> &[u32] {
+        if !self.back.contains_key(&target) {
+            let n = self.table.len();
+            let mut dist = vec![INF; n];
+            let mut queue = vec![target];
+            dist[target as usize] = 0;
+            let mut i = 0;
+            while i < queue.len() {
+                let v = queue[i];
+                i += 1;
+                let d = dist[v as usize];
+                let (s, e) = (
+                    self.pred_off[v as usize] as usize,
+                    self.pred_off[v as usize + 1] as usize,
+                );
+                for &p in &self.pred[s..e] {
+                    if dist[p as usize] == INF {
+                        dist[p as usize] = d + 1;
+                        queue.push(p);
+                    }
+                }
+            }
+            self.back.insert(target, dist);
+        }
+        self.back.get(&target).map(|v| &v[..]).unwrap_or(&[])
+    }
+}
+
+/// The search state shared by the components.
+pub(crate) struct Engine<'e, 'a> {
+    pub model: &'e Model,
+    pub grid: &'e Grid,
+    pub auts: Vec<Box<dyn AgentAutomaton + 'e>>,
+    /// Per agent, per cell index: the letter over the automaton's props.
+    pub letters: Vec<Vec<Letter>>,
+    pub abs: &'e mut Abstraction<'a>,
+    pub budget: Budget,
+    pub relaxed: Vec<Option<Relaxed>>,
+}
+
+/// The preferred lasso of one component, as joint states (see `docs/search.md`).
+pub(crate) struct Lasso {
+    /// Positions `0..n`: `[init, c0, t0, c1, t1, …]` for each.
+    pub states: Vec<Vec<u32>>,
+    pub loop_start: usize,
+}
+
+pub(crate) enum CompResult {
+    Found(Lasso),
+    None(NoPlanReason),
+}
+
+enum Prune {
+    /// `to_goal ≤ limit` for every agent.
+    Goal(u32),
+    /// back-distance to the cycle's target `≤ limit` for every agent.
+    Back(u32),
+}
+
+struct Comp {
+    agents: Vec<usize>,
+    /// Per local agent: local indices of its neighbours, in `Agent::neighbours` order.
+    nbrs: Vec<Vec<usize>>,
+    shift: Vec<u32>,
+    full: u64,
+    /// Per local agent: back-distances to the current cycle target (during a cycle search).
+    back: Vec<Vec<u32>>,
+    /// Whether the step k = 0 differs from later ones (some agent starts off its centre).
+    initial_differs: bool,
+}
+
+/// A move of one agent: direction, target cell index, successor TBA state.
+type Move = (Dir, u32, u32);
+
+impl<'e, 'a> Engine<'e, 'a> {
+    fn cell(&self, idx: u32) -> Hex {
+        self.grid.cells()[idx as usize]
+    }
+
+    /// Builds the relaxed product of agent `g` (global index).
+    pub fn build_relaxed(&mut self, g: usize) -> Result<Result<(), NoPlanReason>, Stop> {
+        let start = self.model.agents[g].start_cell;
+        let Some(si) = self.grid.index_of(start) else {
+            return Ok(Err(NoPlanReason::StartOutside { agent: g }));
+        };
+        let si = si as u32;
+        let inits = self.auts[g].initial(self.letters[g][si as usize]);
+        if inits.is_empty() {
+            return Ok(Err(NoPlanReason::NoInitialState { agent: g }));
+        }
+        let mut table = StateTable::new(2);
+        for &t in &inits {
+            if table.insert(&[si, t]).1 {
+                self.budget.tick()?;
+                self.budget.relaxed += 1;
+            }
+        }
+        let mut succ_off = vec![0u32];
+        let mut succ = Vec::new();
+        let mut i = 0u32;
+        while (i as usize) < table.len() {
+            let (c, t) = {
+                let k = table.get(i);
+                (k[0], k[1])
+            };
+            let cell = self.cell(c);
+            for d in Dir::ALL {
+                let Some(tc) = self.grid.neighbour(cell, d) else {
+                    continue;
+                };
+                let ti = self.grid.index_of(tc).unwrap_or(0) as u32;
+                let letter = self.letters[g][ti as usize];
+                let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
+                for t2 in nexts {
+                    let (id, new) = table.insert(&[ti, t2]);
+                    if new {
+                        self.budget.tick()?;
+                        self.budget.relaxed += 1;
+                    }
+                    succ.push(id);
+                }
+            }
+            succ_off.push(succ.len() as u32);
+            i += 1;
+        }
+        let n = table.len();
+        // predecessors
+        let mut count = vec![0u32; n + 1];
+        for &v in &succ {
+            count[v as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let pred_off = count.clone();
+        let mut fill = count;
+        let mut pred = vec![0u32; succ.len()];
+        for u in 0..n {
+            for &v in &succ[succ_off[u] as usize..succ_off[u + 1] as usize] {
+                pred[fill[v as usize] as usize] = u as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        // accepting SCCs
+        let sets = self.auts[g].acceptance_sets();
+        let full: u64 = if sets >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << sets) - 1
+        };
+        let comp = tarjan(n, &succ_off, &succ);
+        let ncomp = comp.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+        let mut size = vec![0u32; ncomp];
+        let mut acc = vec![0u64; ncomp];
+        for v in 0..n {
+            let c = comp[v] as usize;
+            size[c] += 1;
+            acc[c] |= self.auts[g].accepting(table.get(v as u32)[1]);
+        }
+        let mut to_goal = vec![INF; n];
+        let mut queue = Vec::new();
+        for v in 0..n {
+            let c = comp[v] as usize;
+            // No self-loops exist (the cell changes at every step), so a cycle needs two states.
+            if size[c] >= 2 && acc[c] & full == full {
+                to_goal[v] = 0;
+                queue.push(v as u32);
+            }
+        }
+        let mut qi = 0;
+        while qi < queue.len() {
+            let v = queue[qi] as usize;
+            qi += 1;
+            for &p in &pred[pred_off[v] as usize..pred_off[v + 1] as usize] {
+                if to_goal[p as usize] == INF {
+                    to_goal[p as usize] = to_goal[v] + 1;
+                    queue.push(p);
+                }
+            }
+        }
+        let reachable = inits
+            .iter()
+            .filter_map(|&t| table.find(&[si, t]))
+            .any(|v| to_goal[v as usize] != INF);
+        self.relaxed[g] = Some(Relaxed {
+            table,
+            pred_off,
+            pred,
+            to_goal,
+            back: fx::map(),
+        });
+        if reachable {
+            Ok(Ok(()))
+        } else {
+            Ok(Err(NoPlanReason::GeometryAlone { agent: g }))
+        }
+    }
+
+    fn h_goal(&self, g: usize, cell: u32, tba: u32) -> u32 {
+        match &self.relaxed[g] {
+            Some(r) => match r.node(cell, tba) {
+                Some(v) => r.to_goal[v as usize],
+                None => 0,
+            },
+            None => 0,
+        }
+    }
+
+    fn h_back(&self, comp: &Comp, a: usize, cell: u32, tba: u32) -> u32 {
+        let g = comp.agents[a];
+        match &self.relaxed[g] {
+            Some(r) => match r.node(cell, tba) {
+                Some(v) => comp.back[a].get(v as usize).copied().unwrap_or(0),
+                None => 0,
+            },
+            None => 0,
+        }
+    }
+
+    fn h(&self, comp: &Comp, a: usize, cell: u32, tba: u32, prune: &Prune) -> u32 {
+        match prune {
+            Prune::Goal(_) => self.h_goal(comp.agents[a], cell, tba),
+            Prune::Back(_) => self.h_back(comp, a, cell, tba),
+        }
+    }
+
+    fn key(&self, comp: &Comp, st: &[u32], a: usize, dir: Dir) -> TransitionKey {
+        let g = comp.agents[a];
+        TransitionKey {
+            agent: g,
+            cell: self.cell(st[1 + 2 * a]),
+            dir,
+            context: comp.nbrs[a]
+                .iter()
+                .map(|&b| self.cell(st[1 + 2 * b]))
+                .collect(),
+            initial: st[0] == 1,
+        }
+    }
+
+    /// The moves of local agent `a` from joint state `st` that survive the pruning, before
+    /// asking the abstraction: direction order, then the automaton's successor order.
+    fn candidate_moves(&mut self, comp: &Comp, st: &[u32], a: usize, prune: &Prune) -> Vec<Move> {
+        let g = comp.agents[a];
+        let (c, t) = (st[1 + 2 * a], st[2 + 2 * a]);
+        let cell = self.cell(c);
+        let limit = match prune {
+            Prune::Goal(l) | Prune::Back(l) => *l,
+        };
+        let mut out = Vec::new();
+        for d in Dir::ALL {
+            let Some(tc) = self.grid.neighbour(cell, d) else {
+                continue;
+            };
+            let ti = self.grid.index_of(tc).unwrap_or(0) as u32;
+            let letter = self.letters[g][ti as usize];
+            let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
+            for t2 in nexts {
+                let hv = self.h(comp, a, ti, t2, prune);
+                if hv != INF && hv <= limit {
+                    out.push((d, ti, t2));
+                }
+            }
+        }
+        out
+    }
+
+    /// Prefetches the transitions a batch of states will ask for, then returns, per state, the
+    /// enabled moves of each agent.
+    fn batch_moves(
+        &mut self,
+        comp: &Comp,
+        states: &[Vec<u32>],
+        prune: &Prune,
+    ) -> Vec<Vec<Vec<Move>>> {
+        let m = comp.agents.len();
+        let mut cands: Vec<Vec<Vec<Move>>> = Vec::with_capacity(states.len());
+        let mut keys = Vec::new();
+        for st in states {
+            let mut per = Vec::with_capacity(m);
+            for a in 0..m {
+                let mv = self.candidate_moves(comp, st, a, prune);
+                let mut last: Option<Dir> = None;
+                for &(d, _, _) in &mv {
+                    if last != Some(d) {
+                        keys.push(self.key(comp, st, a, d));
+                        last = Some(d);
+                    }
+                }
+                per.push(mv);
+            }
+            cands.push(per);
+        }
+        self.abs.prefetch(keys);
+        for (st, per) in states.iter().zip(cands.iter_mut()) {
+            for (a, mv) in per.iter_mut().enumerate() {
+                let mut last: Option<(Dir, bool)> = None;
+                let mut kept = Vec::with_capacity(mv.len());
+                for &(d, ti, t2) in mv.iter() {
+                    let en = match last {
+                        Some((ld, en)) if ld == d => en,
+                        _ => {
+                            let k = self.key(comp, st, a, d);
+                            let en = self.abs.enabled(&k);
+                            last = Some((d, en));
+                            en
+                        }
+                    };
+                    if en {
+                        kept.push((d, ti, t2));
+                    }
+                }
+                *mv = kept;
+            }
+        }
+        cands
+    }
+
+    fn joint_acc(&self, comp: &Comp, st: &[u32]) -> u64 {
+        let mut m = 0u64;
+        for (a, &g) in comp.agents.iter().enumerate() {
+            m |= self.auts[g].accepting(st[2 + 2 * a]) << comp.shift[a];
+        }
+        m
+    }
+
+    /// Calls `f` on every joint successor (agent 0 most significant, each agent's moves in
+    /// order) as `[0, c0, t0, …]`. Stops early when `f` returns `true`.
+    fn each_successor(
+        per: &[Vec<Move>],
+        buf: &mut Vec<u32>,
+        mut f: impl FnMut(&[u32]) -> Result<bool, Stop>,
+    ) -> Result<bool, Stop> {
+        let m = per.len();
+        if per.iter().any(|v| v.is_empty()) {
+            return Ok(false);
+        }
+        let mut idx = vec![0usize; m];
+        loop {
+            buf.clear();
+            buf.push(0);
+            for a in 0..m {
+                let (_, c, t) = per[a][idx[a]];
+                buf.push(c);
+                buf.push(t);
+            }
+            if f(buf)? {
+                return Ok(true);
+            }
+            let mut a = m;
+            loop {
+                if a == 0 {
+                    return Ok(false);
+                }
+                a -= 1;
+                idx[a] += 1;
+                if idx[a] < per[a].len() {
+                    break;
+                }
+                idx[a] = 0;
+            }
+        }
+    }
+
+    fn make_comp(&self, agents: &[usize]) -> Comp {
+        let pos = |g: usize| agents.iter().position(|&x| x == g);
+        let nbrs = agents
+            .iter()
+            .map(|&g| {
+                self.model.agents[g]
+                    .neighbours
+                    .iter()
+                    .filter_map(|&j| pos(j))
+                    .collect()
+            })
+            .collect();
+        let mut shift = Vec::new();
+        let mut s = 0u32;
+        for &g in agents {
+            shift.push(s);
+            s += self.auts[g].acceptance_sets() as u32;
+        }
+        let full = if s >= 64 { u64::MAX } else { (1u64 << s) - 1 };
+        let initial_differs = super::initial_differs(self.model, agents);
+        Comp {
+            agents: agents.to_vec(),
+            nbrs,
+            shift,
+            full,
+            back: Vec::new(),
+            initial_differs,
+        }
+    }
+
+    /// Searches the preferred lasso of a component (all relaxed products built).
+    pub fn component(&mut self, agents: &[usize]) -> Result<CompResult, Stop> {
+        let mut comp = self.make_comp(agents);
+        let m = agents.len();
+        // Initial joint states: product of the agents' initial states, agent 0 most significant.
+        let mut per: Vec<Vec<Move>> = Vec::new();
+        for &g in agents {
+            let si = self
+                .grid
+                .index_of(self.model.agents[g].start_cell)
+                .unwrap_or(0) as u32;
+            let inits = self.auts[g].initial(self.letters[g][si as usize]);
+            per.push(inits.into_iter().map(|t| (Dir::N, si, t)).collect());
+        }
+        let mut starts: Vec<Vec<u32>> = Vec::new();
+        let mut buf = Vec::new();
+        Self::each_successor(&per, &mut buf, |s| {
+            let mut v = s.to_vec();
+            v[0] = u32::from(comp.initial_differs);
+            starts.push(v);
+            Ok(false)
+        })?;
+        let hstart = |e: &Self, s: &[u32]| -> u32 {
+            (0..m)
+                .map(|a| e.h_goal(agents[a], s[1 + 2 * a], s[2 + 2 * a]))
+                .max()
+                .unwrap_or(0)
+        };
+        let mut bound = starts
+            .iter()
+            .map(|s| hstart(self, s))
+            .min()
+            .unwrap_or(INF);
+        if bound == INF {
+            return Ok(CompResult::None(NoPlanReason::GeometryAlone {
+                agent: agents[0],
+            }));
+        }
+        let stride = 1 + 2 * m;
+        let mut bad = StateTable::new(stride);
+        loop {
+            self.budget.iterations += 1;
+            let mut table = StateTable::new(stride);
+            let mut parent: Vec<u32> = Vec::new();
+            let mut layer: Vec<u32> = Vec::new();
+            for s in &starts {
+                if hstart(self, s) <= bound {
+                    let (id, new) = table.insert(s);
+                    if new {
+                        self.budget.tick()?;
+                        self.budget.joint += 1;
+                        parent.push(INF);
+                        layer.push(id);
+                    }
+                }
+            }
+            let mut next_bound = INF;
+            // best: (cycle length, state id, cycle states)
+            let mut best: Option<(u32, u32, Vec<Vec<u32>>)> = None;
+            let mut depth = 0u32;
+            while !layer.is_empty() {
+                let mut next_layer = Vec::new();
+                for chunk in layer.chunks(CHUNK) {
+                    let states: Vec<Vec<u32>> =
+                        chunk.iter().map(|&id| table.get(id).to_vec()).collect();
+                    // candidate tests
+                    for (k, st) in states.iter().enumerate() {
+                        if st[0] == 0
+                            && (0..m).all(|a| {
+                                self.h_goal(agents[a], st[1 + 2 * a], st[2 + 2 * a]) == 0
+                            })
+                            && bad.find(st).is_none()
+                        {
+                            let cap = best.as_ref().map(|b| b.0 - 1);
+                            if cap.is_some_and(|c| c < 2) {
+                                continue;
+                            }
+                            self.budget.cycle_tests += 1;
+                            match self.cycle(&mut comp, st, cap)? {
+                                CycleResult::Found(c, cyc) => {
+                                    best = Some((c, chunk[k], cyc));
+                                }
+                                CycleResult::Exhausted => {
+                                    if cap.is_none() {
+                                        bad.insert(st);
+                                    }
+                                }
+                                CycleResult::Capped => {}
+                            }
+                        }
+                    }
+                    if best.is_some() {
+                        continue;
+                    }
+                    if depth >= bound {
+                        // Not expanded: their successors have f ≥ bound + 1.
+                        next_bound = next_bound.min(bound + 1);
+                        continue;
+                    }
+                    let limit = bound - depth - 1;
+                    let moves = self.batch_moves(&comp, &states, &Prune::Goal(limit));
+                    for (k, per) in moves.iter().enumerate() {
+                        let pid = chunk[k];
+                        // States pruned by the bound, for the next bound.
+                        let stf = &states[k];
+                        let min_pruned = self.min_pruned(&comp, stf, depth, limit);
+                        next_bound = next_bound.min(min_pruned);
+                        let (table_r, parent_r, next_r, budget) =
+                            (&mut table, &mut parent, &mut next_layer, &mut self.budget);
+                        Self::each_successor(per, &mut buf, |s| {
+                            let (id, new) = table_r.insert(s);
+                            if new {
+                                budget.tick()?;
+                                budget.joint += 1;
+                                parent_r.push(pid);
+                                next_r.push(id);
+                            }
+                            Ok(false)
+                        })?;
+                    }
+                }
+                if best.is_some() {
+                    break;
+                }
+                layer = next_layer;
+                depth += 1;
+            }
+            if let Some((_, id, cyc)) = best {
+                let mut prefix = Vec::new();
+                let mut v = id;
+                while v != INF {
+                    prefix.push(table.get(v).to_vec());
+                    v = parent[v as usize];
+                }
+                prefix.reverse();
+                let loop_start = prefix.len() - 1;
+                let mut states = prefix;
+                states.extend(cyc.into_iter().skip(1));
+                return Ok(CompResult::Found(Lasso { states, loop_start }));
+            }
+            if next_bound == INF {
+                return Ok(CompResult::None(NoPlanReason::Exhausted {
+                    agents: agents.to_vec(),
+                    solver_failures: self.abs.stats().solver_failures,
+                }));
+            }
+            bound = next_bound;
+        }
+    }
+
+    /// The smallest `depth + 1 + h` over the geometric successors of `st` that the bound
+    /// pruned (a lower bound for the next iteration's bound; `INF` if none).
+    fn min_pruned(&mut self, comp: &Comp, st: &[u32], depth: u32, limit: u32) -> u32 {
+        // A joint successor is pruned iff some agent's h exceeds `limit`; its f is the max
+        // over agents. The smallest such f: for each agent the smallest h it can take, and the
+        // smallest h above `limit`; combine.
+        let m = comp.agents.len();
+        let mut best_all = Vec::with_capacity(m); // min h over moves
+        let mut best_over = Vec::with_capacity(m); // min h > limit over moves
+        for a in 0..m {
+            let g = comp.agents[a];
+            let (c, t) = (st[1 + 2 * a], st[2 + 2 * a]);
+            let cell = self.cell(c);
+            let (mut lo, mut over) = (INF, INF);
+            for d in Dir::ALL {
+                let Some(tc) = self.grid.neighbour(cell, d) else {
+                    continue;
+                };
+                let ti = self.grid.index_of(tc).unwrap_or(0) as u32;
+                let letter = self.letters[g][ti as usize];
+                let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
+                for t2 in nexts {
+                    let hv = self.h_goal(g, ti, t2);
+                    lo = lo.min(hv);
+                    if hv > limit {
+                        over = over.min(hv);
+                    }
+                }
+            }
+            if lo == INF {
+                return INF;
+            }
+            best_all.push(lo);
+            best_over.push(over);
+        }
+        let base = best_all.iter().copied().max().unwrap_or(0);
+        let mut f = INF;
+        for a in 0..m {
+            if best_over[a] != INF {
+                f = f.min(best_over[a].max(base));
+            }
+        }
+        if f == INF {
+            INF
+        } else {
+            depth + 1 + f
+        }
+    }
+
+    /// The shortest accepting cycle through `s` (joint state), lexicographically smallest
+    /// among the shortest; only cycles of length `≤ cap` when `cap` is given.
+    fn cycle(&mut self, comp: &mut Comp, s: &[u32], cap: Option<u32>) -> Result<CycleResult, Stop> {
+        let m = comp.agents.len();
+        comp.back = (0..m)
+            .map(|a| {
+                let g = comp.agents[a];
+                match self.relaxed[g].as_mut() {
+                    Some(r) => match r.node(s[1 + 2 * a], s[2 + 2 * a]) {
+                        Some(v) => r.back_to(v).to_vec(),
+                        None => Vec::new(),
+                    },
+                    None => Vec::new(),
+                }
+            })
+            .collect();
+        let stride = 1 + 2 * m + 2;
+        let full = comp.full;
+        let mut bound = 2u32;
+        let mut buf = Vec::new();
+        loop {
+            if cap.is_some_and(|c| bound > c) {
+                return Ok(CycleResult::Capped);
+            }
+            let mut table = StateTable::new(stride);
+            let mut parent: Vec<u32> = Vec::new();
+            let m0 = self.joint_acc(comp, s);
+            let mut root = s.to_vec();
+            root.push(m0 as u32);
+            root.push((m0 >> 32) as u32);
+            table.insert(&root);
+            self.budget.tick()?;
+            self.budget.joint += 1;
+            parent.push(INF);
+            let mut layer = vec![0u32];
+            let mut depth = 0u32;
+            let mut next_bound = INF;
+            let mut found: Option<u32> = None;
+            while !layer.is_empty() && found.is_none() && depth < bound {
+                let mut next_layer = Vec::new();
+                let limit = bound - depth - 1;
+                for chunk in layer.chunks(CHUNK) {
+                    if found.is_some() {
+                        break;
+                    }
+                    let nodes: Vec<Vec<u32>> =
+                        chunk.iter().map(|&id| table.get(id).to_vec()).collect();
+                    let states: Vec<Vec<u32>> =
+                        nodes.iter().map(|n| n[..1 + 2 * m].to_vec()).collect();
+                    let moves = self.batch_moves(comp, &states, &Prune::Back(limit));
+                    for (k, per) in moves.iter().enumerate() {
+                        let pid = chunk[k];
+                        let node = &nodes[k];
+                        let mask = u64::from(node[1 + 2 * m]) | (u64::from(node[2 + 2 * m]) << 32);
+                        next_bound = next_bound.min(self.min_pruned_back(comp, &states[k], depth, limit));
+                        let mut hit = None;
+                        let auts = &self.auts;
+                        let (table_r, parent_r, next_r, budget) =
+                            (&mut table, &mut parent, &mut next_layer, &mut self.budget);
+                        let done = Self::each_successor(per, &mut buf, |st| {
+                            let mut acc = 0u64;
+                            for (a, &g) in comp.agents.iter().enumerate() {
+                                acc |= auts[g].accepting(st[2 + 2 * a]) << comp.shift[a];
+                            }
+                            let mask2 = mask | acc;
+                            if &st[..] == s && mask2 & full == full {
+                                hit = Some(pid);
+                                return Ok(true);
+                            }
+                            let mut key = st.to_vec();
+                            key.push(mask2 as u32);
+                            key.push((mask2 >> 32) as u32);
+                            let (id, new) = table_r.insert(&key);
+                            if new {
+                                budget.tick()?;
+                                budget.joint += 1;
+                                parent_r.push(pid);
+                                next_r.push(id);
+                            }
+                            Ok(false)
+                        })?;
+                        if done {
+                            found = hit;
+                            break;
+                        }
+                    }
+                }
+                layer = next_layer;
+                depth += 1;
+            }
+            if let Some(last) = found {
+                let mut path = Vec::new();
+                let mut v = last;
+                while v != INF {
+                    path.push(table.get(v)[..1 + 2 * m].to_vec());
+                    v = parent[v as usize];
+                }
+                path.reverse();
+                return Ok(CycleResult::Found(path.len() as u32, path));
+            }
+            // Nodes at depth == bound were not expanded: they bound the next iteration too.
+            if !layer.is_empty() {
+                next_bound = next_bound.min(bound + 1);
+            }
+            if next_bound == INF {
+                return Ok(CycleResult::Exhausted);
+            }
+            bound = next_bound.max(bound + 1);
+        }
+    }
+
+    fn min_pruned_back(&mut self, comp: &Comp, st: &[u32], depth: u32, limit: u32) -> u32 {
+        let m = comp.agents.len();
+        let mut best_all = Vec::with_capacity(m);
+        let mut best_over = Vec::with_capacity(m);
+        for a in 0..m {
+            let g = comp.agents[a];
+            let (c, t) = (st[1 + 2 * a], st[2 + 2 * a]);
+            let cell = self.cell(c);
+            let (mut lo, mut over) = (INF, INF);
+            for d in Dir::ALL {
+                let Some(tc) = self.grid.neighbour(cell, d) else {
+                    continue;
+                };
+                let ti = self.grid.index_of(tc).unwrap_or(0) as u32;
+                let letter = self.letters[g][ti as usize];
+                let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
+                for t2 in nexts {
+                    let hv = self.h_back(comp, a, ti, t2);
+                    lo = lo.min(hv);
+                    if hv > limit {
+                        over = over.min(hv);
+                    }
+                }
+            }
+            if lo == INF {
+                return INF;
+            }
+            best_all.push(lo);
+            best_over.push(over);
+        }
+        let base = best_all.iter().copied().max().unwrap_or(0);
+        let mut f = INF;
+        for a in 0..m {
+            if best_over[a] != INF {
+                f = f.min(best_over[a].max(base));
+            }
+        }
+        if f == INF {
+            INF
+        } else {
+            depth + 1 + f
+        }
+    }
+}
+
+pub(crate) enum CycleResult {
+    /// Length and the states `s, v1, …, v_{c-1}` (then back to `s`).
+    Found(u32, Vec<Vec<u32>>),
+    /// No accepting cycle through the state at all.
+    Exhausted,
+    /// None of length `≤ cap`.
+    Capped,
+}
+
+/// Strongly connected components (iterative Tarjan); component ids in completion order.
+fn tarjan(n: usize, off: &[u32], succ: &[u32]) -> Vec<u32> {
+    let mut index = vec![INF; n];
+    let mut low = vec![0u32; n];
+    let mut on = vec![false; n];
+    let mut comp = vec![INF; n];
+    let mut stack: Vec<u32> = Vec::new();
+    let mut call: Vec<(u32, u32)> = Vec::new();
+    let mut next = 0u32;
+    let mut ncomp = 0u32;
+    for root in 0..n as u32 {
+        if index[root as usize] != INF {
+            continue;
+        }
+        call.push((root, off[root as usize]));
+        index[root as usize] = next;
+        low[root as usize] = next;
+        next += 1;
+        stack.push(root);
+        on[root as usize] = true;
+        while let Some(&mut (v, ref mut ei)) = call.last_mut() {
+            let end = off[v as usize + 1];
+            if *ei < end {
+                let w = succ[*ei as usize];
+                *ei += 1;
+                if index[w as usize] == INF {
+                    index[w as usize] = next;
+                    low[w as usize] = next;
+                    next += 1;
+                    stack.push(w);
+                    on[w as usize] = true;
+                    call.push((w, off[w as usize]));
+                } else if on[w as usize] {
+                    low[v as usize] = low[v as usize].min(index[w as usize]);
+                }
+            } else {
+                call.pop();
+                if let Some(&(u, _)) = call.last() {
+                    low[u as usize] = low[u as usize].min(low[v as usize]);
+                }
+                if low[v as usize] == index[v as usize] {
+                    while let Some(w) = stack.pop() {
+                        on[w as usize] = false;
+                        comp[w as usize] = ncomp;
+                        if w == v {
+                            break;
+                        }
+                    }
+                    ncomp += 1;
+                }
+            }
+        }
+    }
+    comp
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tarjan_finds_components() {
+        // 0 -> 1 -> 2 -> 0, 2 -> 3, 3 -> 4 -> 3, 5
+        let edges = [vec![1], vec![2], vec![0, 3], vec![4], vec![3], vec![]];
+        let mut off = vec![0u32];
+        let mut succ = Vec::new();
+        for e in &edges {
+            succ.extend(e.iter().map(|&x| x as u32));
+            off.push(succ.len() as u32);
+        }
+        let c = tarjan(6, &off, &succ);
+        assert_eq!(c[0], c[1]);
+        assert_eq!(c[1], c[2]);
+        assert_eq!(c[3], c[4]);
+        assert_ne!(c[0], c[3]);
+        assert_ne!(c[5], c[0]);
+        assert_ne!(c[5], c[3]);
+    }
+}

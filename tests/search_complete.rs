@@ -1,0 +1,560 @@
+//! Completeness of the search: on small instances (uncoupled and coupled, tasks with F, G, U and
+//! a two-set recurrence), the search's verdict and lasso shape (prefix, cycle) equal those of
+//! an independent, exhaustive brute-force search over the same abstraction, and every plan
+//! passes the independent re-check.
+
+use mitlc::abstraction::{Abstraction, GeometricOracle, TransitionKey, TransitionOracle};
+use mitlc::geometry::{Dir, Hex};
+use mitlc::mitl::TimedAutomaton;
+use mitlc::model::Model;
+use mitlc::rational::{q, ratio, Q};
+use mitlc::search::testing::*;
+use mitlc::search::{recheck, search, SearchLimits, SearchOutcome};
+use std::collections::{BTreeMap, HashMap, VecDeque};
+
+type JState = (bool, Vec<Hex>, Vec<TestState>);
+
+/// Components of the neighbour graph, computed here independently.
+fn comps(model: &Model) -> Vec<Vec<usize>> {
+    let n = model.agents.len();
+    let mut seen = vec![false; n];
+    let mut out = Vec::new();
+    for s in 0..n {
+        if seen[s] {
+            continue;
+        }
+        let mut c = vec![s];
+        seen[s] = true;
+        let mut i = 0;
+        while i < c.len() {
+            let a = c[i];
+            i += 1;
+            for b in 0..n {
+                let linked = model.agents[a].neighbours.contains(&b)
+                    || model.agents[b].neighbours.contains(&a);
+                if linked && !seen[b] {
+                    seen[b] = true;
+                    c.push(b);
+                }
+            }
+        }
+        c.sort();
+        out.push(c);
+    }
+    out
+}
+
+fn letter(model: &Model, agent: usize, aut: &TestTask, cell: Hex) -> u64 {
+    let mut l = 0;
+    for (k, name) in aut.props().iter().enumerate() {
+        if model.agents[agent]
+            .props
+            .iter()
+            .any(|p| &p.name == name && p.cells.contains(&cell))
+        {
+            l |= 1 << k;
+        }
+    }
+    l
+}
+
+/// Brute force: the whole reachable joint product of a component, its SCCs, and the smallest
+/// (loop start, cycle length) over all accepting lassos. `None`: no accepting lasso.
+fn brute(
+    model: &Model,
+    comp: &[usize],
+    tasks: &[TestTask],
+    oracle: &dyn TransitionOracle,
+) -> Option<(usize, usize)> {
+    let grid = &model.grid;
+    let t: Q = model.timing.step;
+    let off_centre = comp.iter().any(|&g| {
+        let a = &model.agents[g];
+        let c = grid.center(a.start_cell);
+        (c[0] - a.start[0]).abs() > 1e-9 || (c[1] - a.start[1]).abs() > 1e-9
+    });
+    let mut shift = Vec::new();
+    let mut total = 0;
+    for &g in comp {
+        shift.push(total);
+        total += tasks[g].acceptance_sets();
+    }
+    let full: u64 = (1u64 << total) - 1;
+    let acc = |s: &JState| -> u64 {
+        let mut m = 0;
+        for (a, &g) in comp.iter().enumerate() {
+            m |= tasks[g].accepting(&s.2[a]) << shift[a];
+        }
+        m
+    };
+    let succs = |s: &JState| -> Vec<JState> {
+        let mut per: Vec<Vec<(Hex, TestState)>> = Vec::new();
+        for (a, &g) in comp.iter().enumerate() {
+            let mut opts = Vec::new();
+            for d in Dir::ALL {
+                let to = s.1[a].step(d);
+                if !grid.contains(to) {
+                    continue;
+                }
+                let key = TransitionKey {
+                    agent: g,
+                    cell: s.1[a],
+                    dir: d,
+                    context: model.agents[g]
+                        .neighbours
+                        .iter()
+                        .map(|j| s.1[comp.iter().position(|x| x == j).unwrap()])
+                        .collect(),
+                    initial: s.0,
+                };
+                if !oracle.decide(&key).enabled {
+                    continue;
+                }
+                for t2 in tasks[g].successors(&s.2[a], &t, letter(model, g, &tasks[g], to)) {
+                    opts.push((to, t2));
+                }
+            }
+            per.push(opts);
+        }
+        let mut out: Vec<JState> = vec![(false, vec![], vec![])];
+        for opts in per {
+            let mut next = Vec::new();
+            for o in &out {
+                for (c, t2) in &opts {
+                    let mut n = o.clone();
+                    n.1.push(*c);
+                    n.2.push(t2.clone());
+                    next.push(n);
+                }
+            }
+            out = next;
+        }
+        out
+    };
+    // initial states
+    let mut inits: Vec<JState> = vec![(off_centre, vec![], vec![])];
+    for &g in comp {
+        let c = model.agents[g].start_cell;
+        let mut next = Vec::new();
+        for o in &inits {
+            for t0 in tasks[g].initial(letter(model, g, &tasks[g], c)) {
+                let mut n = o.clone();
+                n.1.push(c);
+                n.2.push(t0);
+                next.push(n);
+            }
+        }
+        inits = next;
+    }
+    // BFS
+    let mut ids: HashMap<JState, usize> = HashMap::new();
+    let mut states: Vec<JState> = Vec::new();
+    let mut dist: Vec<usize> = Vec::new();
+    let mut edges: Vec<Vec<usize>> = Vec::new();
+    let mut queue = VecDeque::new();
+    for s in inits {
+        if !ids.contains_key(&s) {
+            ids.insert(s.clone(), states.len());
+            states.push(s);
+            dist.push(0);
+            queue.push_back(states.len() - 1);
+        }
+    }
+    while let Some(v) = queue.pop_front() {
+        let mut e = Vec::new();
+        for s in succs(&states[v]) {
+            let id = match ids.get(&s) {
+                Some(&id) => id,
+                None => {
+                    ids.insert(s.clone(), states.len());
+                    states.push(s);
+                    dist.push(dist[v] + 1);
+                    queue.push_back(states.len() - 1);
+                    states.len() - 1
+                }
+            };
+            e.push(id);
+        }
+        edges.resize(edges.len().max(v + 1), Vec::new());
+        edges[v] = e;
+    }
+    let n = states.len();
+    edges.resize(n, Vec::new());
+    assert!(n < 400_000, "brute force instance too large: {n}");
+    // Kosaraju: order by finish time, then components on the reverse graph.
+    let mut order = Vec::new();
+    let mut vis = vec![false; n];
+    for r in 0..n {
+        if vis[r] {
+            continue;
+        }
+        vis[r] = true;
+        let mut st = vec![(r, 0usize)];
+        while let Some((v, i)) = st.pop() {
+            if i < edges[v].len() {
+                st.push((v, i + 1));
+                let w = edges[v][i];
+                if !vis[w] {
+                    vis[w] = true;
+                    st.push((w, 0));
+                }
+            } else {
+                order.push(v);
+            }
+        }
+    }
+    let mut rev = vec![Vec::new(); n];
+    for v in 0..n {
+        for &w in &edges[v] {
+            rev[w].push(v);
+        }
+    }
+    let mut scc = vec![usize::MAX; n];
+    let mut nscc = 0;
+    for &r in order.iter().rev() {
+        if scc[r] != usize::MAX {
+            continue;
+        }
+        let mut st = vec![r];
+        scc[r] = nscc;
+        while let Some(v) = st.pop() {
+            for &w in &rev[v] {
+                if scc[w] == usize::MAX {
+                    scc[w] = nscc;
+                    st.push(w);
+                }
+            }
+        }
+        nscc += 1;
+    }
+    let mut has_edge = vec![false; nscc];
+    let mut cover = vec![0u64; nscc];
+    for v in 0..n {
+        cover[scc[v]] |= acc(&states[v]);
+        for &w in &edges[v] {
+            if scc[w] == scc[v] {
+                has_edge[scc[v]] = true;
+            }
+        }
+    }
+    let good: Vec<usize> = (0..n)
+        .filter(|&v| has_edge[scc[v]] && cover[scc[v]] == full)
+        .collect();
+    let l = good.iter().map(|&v| dist[v]).min()?;
+    // shortest accepting cycle through each good state at depth l
+    let mut best = usize::MAX;
+    for &s in good.iter().filter(|&&v| dist[v] == l) {
+        let m0 = acc(&states[s]);
+        let mut seen: HashMap<(usize, u64), usize> = HashMap::new();
+        let mut q = VecDeque::new();
+        seen.insert((s, m0), 0);
+        q.push_back((s, m0));
+        let mut found = None;
+        'bfs: while let Some((v, m)) = q.pop_front() {
+            let d = seen[&(v, m)];
+            for &w in &edges[v] {
+                let m2 = m | acc(&states[w]);
+                if w == s && m2 == full {
+                    found = Some(d + 1);
+                    break 'bfs;
+                }
+                if !seen.contains_key(&(w, m2)) {
+                    seen.insert((w, m2), d + 1);
+                    q.push_back((w, m2));
+                }
+            }
+        }
+        if let Some(c) = found {
+            best = best.min(c);
+        }
+    }
+    assert!(best != usize::MAX, "a good state without a cycle");
+    Some((l, best))
+}
+
+struct Instance {
+    name: String,
+    model: Model,
+    tasks: Vec<Option<TestTask>>,
+    /// `None`: geometric oracle; `Some(k)`: proximity oracle with distance `k`.
+    coupling: Option<u32>,
+}
+
+fn check(inst: &Instance) -> String {
+    let model = &inst.model;
+    let grid = &model.grid;
+    let geo = GeometricOracle { grid };
+    let prox = ProximityOracle {
+        grid,
+        k: inst.coupling.unwrap_or(0),
+    };
+    let oracle: &dyn TransitionOracle = match inst.coupling {
+        None => &geo,
+        Some(_) => &prox,
+    };
+    // agents without a task get the trivial automaton, in the brute force as Never on an
+    // unused proposition (accepts every run)
+    let brute_tasks: Vec<TestTask> = inst
+        .tasks
+        .iter()
+        .map(|t| {
+            t.clone()
+                .unwrap_or_else(|| TestTask::Never(Never::new("__none")))
+        })
+        .collect();
+    let refs: Vec<Option<&TestTask>> = inst.tasks.iter().map(|t| t.as_ref()).collect();
+    let mut abs = Abstraction::new(oracle, grid);
+    let limits = SearchLimits {
+        max_states: 5_000_000,
+        max_seconds: 600.0,
+    };
+    let out = search(model, &refs, &mut abs, &limits).expect("search input is valid");
+    let mut expect: BTreeMap<Vec<usize>, Option<(usize, usize)>> = BTreeMap::new();
+    for c in comps(model) {
+        let r = brute(model, &c, &brute_tasks, oracle);
+        expect.insert(c, r);
+    }
+    let all_found = expect.values().all(|r| r.is_some());
+    match &out {
+        SearchOutcome::Plan(plan) => {
+            assert!(all_found, "{}: search found a plan, brute force none: {expect:?}", inst.name);
+            for cp in &plan.components {
+                assert_eq!(
+                    expect[&cp.agents],
+                    Some((cp.prefix, cp.cycle)),
+                    "{}: component {:?}",
+                    inst.name,
+                    cp.agents
+                );
+            }
+            assert_eq!(plan.components.len(), expect.len());
+            let enabled = |k: &TransitionKey| oracle.decide(k).enabled;
+            let holds = |i: usize, w: &mitlc::mitl::word::LassoWord| match &inst.tasks[i] {
+                Some(t) => t.holds(w),
+                None => true,
+            };
+            recheck(plan, model, &enabled, &holds)
+                .unwrap_or_else(|e| panic!("{}: recheck failed: {e}", inst.name));
+            format!(
+                "{}: plan {:?}",
+                inst.name,
+                plan.components
+                    .iter()
+                    .map(|c| (c.prefix, c.cycle))
+                    .collect::<Vec<_>>()
+            )
+        }
+        SearchOutcome::NoPlan { reason, .. } => {
+            assert!(
+                !all_found,
+                "{}: search found no plan ({reason:?}), brute force did: {expect:?}",
+                inst.name
+            );
+            format!("{}: no plan", inst.name)
+        }
+        SearchOutcome::LimitReached { .. } => panic!("{}: limit reached", inst.name),
+    }
+}
+
+fn task_model(
+    name: &str,
+    side: f64,
+    half: f64,
+    step: Q,
+    agents: Vec<AgentSpec>,
+    tasks: Vec<Option<TestTask>>,
+    coupling: Option<u32>,
+) -> Instance {
+    let agents = agents
+        .into_iter()
+        .zip(&tasks)
+        .map(|(a, t)| match t {
+            Some(t) => a.task(t.formula()),
+            None => a,
+        })
+        .collect();
+    Instance {
+        name: name.into(),
+        model: model([-half, half], [-half, half], side, step, agents),
+        tasks,
+        coupling,
+    }
+}
+
+fn ev(p: &str, lo: i128, hi: Option<i128>) -> Option<TestTask> {
+    Some(TestTask::Eventually(Eventually::new(p, q(lo), hi.map(q))))
+}
+
+#[test]
+fn handmade_instances_match_brute_force() {
+    let h = Hex::new;
+    let mut insts = Vec::new();
+    // one agent, F with a window it must wait for
+    insts.push(task_model(
+        "F-window",
+        1.0,
+        4.0,
+        q(1),
+        vec![AgentSpec::new("a", h(0, 0)).prop("p", &[h(1, 0)])],
+        vec![ev("p", 4, Some(6))],
+        None,
+    ));
+    // one agent, window too early to reach: no plan
+    insts.push(task_model(
+        "F-unreachable",
+        1.0,
+        4.0,
+        q(1),
+        vec![AgentSpec::new("a", h(-2, 1)).prop("p", &[h(2, -1)])],
+        vec![ev("p", 0, Some(2))],
+        None,
+    ));
+    // two uncoupled agents, G and U
+    insts.push(task_model(
+        "G-and-U",
+        1.0,
+        4.0,
+        q(1),
+        vec![
+            AgentSpec::new("a", h(0, 0)).prop("p", &[h(0, 1), h(1, 0), h(1, -1)]),
+            AgentSpec::new("b", h(-1, 0))
+                .prop("p", &[h(-1, 1), h(0, 0), h(0, 1)])
+                .prop("q", &[h(1, 1)]),
+        ],
+        vec![
+            Some(TestTask::Never(Never::new("p"))),
+            Some(TestTask::Until(Until::new("p", "q", q(3)))),
+        ],
+        None,
+    ));
+    // three coupled agents with F tasks and a proximity constraint
+    insts.push(task_model(
+        "coupled-F",
+        1.0,
+        3.5,
+        q(1),
+        vec![
+            AgentSpec::new("a", h(0, 0)).prop("p", &[h(2, -1)]).neighbours(&[1]),
+            AgentSpec::new("b", h(-1, 0)).prop("p", &[h(-2, 2)]).neighbours(&[0, 2]),
+            AgentSpec::new("c", h(0, -1)).prop("p", &[h(0, 1)]).neighbours(&[1]),
+        ],
+        vec![ev("p", 2, Some(5)), ev("p", 0, None), ev("p", 1, Some(6))],
+        Some(2),
+    ));
+    // coupling forbids it: two agents must be far apart, neighbours within 1
+    insts.push(task_model(
+        "coupled-too-far",
+        1.0,
+        3.5,
+        q(1),
+        vec![
+            AgentSpec::new("a", h(0, 0)).prop("p", &[h(2, -1)]).neighbours(&[1]),
+            AgentSpec::new("b", h(-1, 0)).prop("p", &[h(-2, 1)]).neighbours(&[0]),
+        ],
+        vec![ev("p", 0, Some(4)), ev("p", 0, Some(4))],
+        Some(1),
+    ));
+    // generalized Büchi: recurrence with two sets, coupled with a trivial agent
+    insts.push(task_model(
+        "recurrence",
+        1.0,
+        3.5,
+        ratio(3, 2).unwrap(),
+        vec![
+            AgentSpec::new("a", h(0, 0))
+                .prop("p", &[h(1, 0)])
+                .prop("q", &[h(-1, 1)])
+                .neighbours(&[1]),
+            AgentSpec::new("b", h(0, -1)).neighbours(&[0]),
+        ],
+        vec![Some(TestTask::Recurrence(Recurrence::new("p", "q"))), None],
+        Some(1),
+    ));
+    // start off the centre: the first step is distinct, the cycle cannot return to step 0
+    let mut off = task_model(
+        "off-centre",
+        1.0,
+        3.5,
+        q(1),
+        vec![
+            AgentSpec::new("a", h(0, 0)).prop("p", &[h(0, 0)]),
+        ],
+        vec![Some(TestTask::Recurrence(Recurrence::new("p", "p")))],
+        None,
+    );
+    off.model.agents[0].start[0] += 0.1;
+    insts.push(off);
+    let mut report = Vec::new();
+    for i in &insts {
+        report.push(check(i));
+    }
+    // the expectations above are independent; this pins what each instance exercises
+    let joined = report.join("\n");
+    assert!(joined.contains("F-unreachable: no plan"), "{joined}");
+    assert!(joined.contains("coupled-too-far: no plan"), "{joined}");
+    assert!(joined.contains("coupled-F: plan"), "{joined}");
+    assert!(joined.contains("off-centre: plan [(1, 2)]"), "{joined}");
+}
+
+/// A small deterministic generator (no external randomness: same cases on every run).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+#[test]
+fn random_instances_match_brute_force() {
+    let mut rng = Lcg(0x5eed);
+    let mut plans = 0;
+    let mut none = 0;
+    for case in 0..40 {
+        let half = [2.5, 3.0, 3.5][rng.below(3) as usize];
+        let grid = mitlc::geometry::Grid::new([-half, half], [-half, half], 1.0);
+        let cells = grid.cells().to_vec();
+        let pick = |rng: &mut Lcg| cells[rng.below(cells.len() as u64) as usize];
+        let n_agents = 1 + rng.below(3) as usize;
+        let coupled = n_agents > 1 && rng.below(3) > 0;
+        let mut agents = Vec::new();
+        let mut tasks = Vec::new();
+        for i in 0..n_agents {
+            let p: Vec<Hex> = (0..1 + rng.below(3)).map(|_| pick(&mut rng)).collect();
+            let qq: Vec<Hex> = (0..1 + rng.below(4)).map(|_| pick(&mut rng)).collect();
+            let mut a = AgentSpec::new(&format!("a{i}"), pick(&mut rng))
+                .prop("p", &p)
+                .prop("q", &qq);
+            if coupled {
+                let nb: Vec<usize> = (0..n_agents).filter(|&j| j != i && (j + 1 == i || i + 1 == j || rng.below(2) == 0)).collect();
+                a = a.neighbours(&nb);
+            }
+            agents.push(a);
+            let t = match rng.below(5) {
+                0 => {
+                    let lo = rng.below(4) as i128;
+                    let hi = if rng.below(3) == 0 { None } else { Some(lo + 1 + rng.below(4) as i128) };
+                    ev("p", lo, hi)
+                }
+                1 => Some(TestTask::Never(Never::new("p"))),
+                2 => Some(TestTask::Until(Until::new("q", "p", q(1 + rng.below(5) as i128)))),
+                3 => Some(TestTask::Recurrence(Recurrence::new("p", "q"))),
+                _ => None,
+            };
+            tasks.push(t);
+        }
+        let coupling = if coupled { Some(1 + rng.below(3) as u32) } else { None };
+        let inst = task_model(&format!("case{case}"), 1.0, half, q(1), agents, tasks, coupling);
+        let r = check(&inst);
+        if r.contains("no plan") {
+            none += 1;
+        } else {
+            plans += 1;
+        }
+    }
+    // both verdicts are exercised
+    assert!(plans >= 5 && none >= 3, "plans {plans}, none {none}");
+}
