@@ -177,11 +177,20 @@ fn positions_until(w: &LassoWord, t: Q) -> usize {
 }
 
 /// A single automaton state of the test automata: waiting with a clock, or done.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Clocked {
     /// Waiting; the clock `x` (time since position 0), saturated.
     Wait(Q),
     Done,
+}
+
+impl std::fmt::Debug for Clocked {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Clocked::Wait(x) => write!(f, "wait x={}", crate::rational::display(x)),
+            Clocked::Done => write!(f, "done"),
+        }
+    }
 }
 
 /// `F[lo, hi] p` (closed bounds, `hi = None` for ∞): one clock, never reset.
@@ -448,11 +457,21 @@ pub enum TestTask {
     Recurrence(Recurrence),
 }
 
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum TestState {
     Clocked(Clocked),
     Unit,
     Pair(bool, bool),
+}
+
+impl std::fmt::Debug for TestState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TestState::Clocked(c) => write!(f, "{c:?}"),
+            TestState::Unit => write!(f, "ok"),
+            TestState::Pair(p, q) => write!(f, "seen p={p} q={q}"),
+        }
+    }
 }
 
 impl TestTask {
