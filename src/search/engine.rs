@@ -12,6 +12,8 @@ use crate::model::Model;
 use std::time::Instant;
 
 pub(crate) const INF: u32 = u32::MAX;
+/// Largest number of an agent's acceptance sets tracked in the cycle heuristic.
+const MAX_LAYER_BITS: usize = 6;
 /// States per prefetch batch.
 const CHUNK: usize = 512;
 
@@ -39,7 +41,7 @@ impl Budget {
         if self.explored > self.max_states {
             return Err(Stop::Limit(Limit::States));
         }
-        if self.explored % 256 == 0 && self.start.elapsed().as_secs_f64() > self.max_seconds {
+        if self.explored % 256 == 1 && self.start.elapsed().as_secs_f64() > self.max_seconds {
             return Err(Stop::Limit(Limit::Seconds));
         }
         Ok(())
@@ -50,6 +52,13 @@ impl Budget {
 /// of W): an over-approximation of the agent's part of any joint run, whatever the context.
 pub(crate) struct Relaxed {
     pub table: StateTable,
+    pub succ_off: Vec<u32>,
+    pub succ: Vec<u32>,
+    /// The agent's acceptance mask of each node.
+    pub acc: Vec<u64>,
+    /// Mask bits used in the layered distances (`0` when the agent has too many sets: then
+    /// the distances ignore the masks, which stays admissible).
+    pub bits: u32,
     pub pred_off: Vec<u32>,
     pub pred: Vec<u32>,
     /// Steps to a state on an accepting cycle of the relaxed product (`INF`: none).
@@ -62,32 +71,72 @@ impl Relaxed {
         self.table.find(&[cell, tba])
     }
 
-    /// Steps from each node to `target` (backward BFS), cached.
+    fn full(&self) -> u64 {
+        (1u64 << self.bits) - 1
+    }
+
+    /// Layered distances to `target` with every (tracked) set visited: entry
+    /// `(v << bits) | m` is the fewest steps from node `v`, having visited the sets `m`, to
+    /// `target` having visited all. Backward BFS over the layered graph, cached.
     fn back_to(&mut self, target: u32) -> &[u32] {
         if !self.back.contains_key(&target) {
             let n = self.table.len();
-            let mut dist = vec![INF; n];
-            let mut queue = vec![target];
-            dist[target as usize] = 0;
+            let bits = self.bits;
+            let full = self.full();
+            let mut dist = vec![INF; n << bits];
+            let goal = ((target as usize) << bits) | full as usize;
+            dist[goal] = 0;
+            let mut queue = vec![goal as u32];
             let mut i = 0;
             while i < queue.len() {
-                let v = queue[i];
+                let node = queue[i] as usize;
                 i += 1;
-                let d = dist[v as usize];
-                let (s, e) = (
-                    self.pred_off[v as usize] as usize,
-                    self.pred_off[v as usize + 1] as usize,
-                );
-                for &p in &self.pred[s..e] {
-                    if dist[p as usize] == INF {
-                        dist[p as usize] = d + 1;
-                        queue.push(p);
+                let (y, m2) = (node >> bits, (node as u64) & full);
+                let d = dist[node];
+                let ay = self.acc[y] & full;
+                // predecessors (x, m) with m | acc(y) = m2
+                let base = m2 & !ay;
+                let free = m2 & ay;
+                for &x in &self.pred[self.pred_off[y] as usize..self.pred_off[y + 1] as usize] {
+                    let mut sub = free;
+                    loop {
+                        let m = base | sub;
+                        let k = ((x as usize) << bits) | m as usize;
+                        if dist[k] == INF {
+                            dist[k] = d + 1;
+                            queue.push(k as u32);
+                        }
+                        if sub == 0 {
+                            break;
+                        }
+                        sub = (sub - 1) & free;
                     }
                 }
             }
             self.back.insert(target, dist);
         }
         self.back.get(&target).map(|v| &v[..]).unwrap_or(&[])
+    }
+
+    /// The shortest relaxed accepting cycle through `v` (a lower bound for any joint cycle
+    /// through a state whose projection is `v`), `INF` if none.
+    fn min_cycle(&mut self, v: u32) -> u32 {
+        let bits = self.bits;
+        let full = self.full();
+        let m0 = self.acc[v as usize] & full;
+        let succ: Vec<u32> =
+            self.succ[self.succ_off[v as usize] as usize..self.succ_off[v as usize + 1] as usize]
+                .to_vec();
+        let acc: Vec<u64> = succ.iter().map(|&y| self.acc[y as usize] & full).collect();
+        let dist = self.back_to(v);
+        let mut best = INF;
+        for (y, ay) in succ.into_iter().zip(acc) {
+            let d = dist[((y as usize) << bits) | (m0 | ay) as usize];
+            if d != INF {
+                best = best.min(d + 1);
+            }
+        }
+        best
     }
 }
 
@@ -115,11 +164,13 @@ pub(crate) enum CompResult {
     None(NoPlanReason),
 }
 
+#[derive(Clone, Copy)]
 enum Prune {
     /// `to_goal ≤ limit` for every agent.
     Goal(u32),
-    /// back-distance to the cycle's target `≤ limit` for every agent.
-    Back(u32),
+    /// back-distance to the cycle's target `≤ limit` for every agent, from a node that has
+    /// visited the joint sets of the mask.
+    Back(u32, u64),
 }
 
 struct Comp {
@@ -215,6 +266,9 @@ impl<'e, 'a> Engine<'e, 'a> {
         };
         let comp = tarjan(n, &succ_off, &succ);
         let ncomp = comp.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+        let node_acc: Vec<u64> = (0..n)
+            .map(|v| self.auts[g].accepting(table.get(v as u32)[1]))
+            .collect();
         let mut size = vec![0u32; ncomp];
         let mut acc = vec![0u64; ncomp];
         for v in 0..n {
@@ -249,6 +303,10 @@ impl<'e, 'a> Engine<'e, 'a> {
             .any(|v| to_goal[v as usize] != INF);
         self.relaxed[g] = Some(Relaxed {
             table,
+            succ_off,
+            succ,
+            acc: node_acc,
+            bits: if sets <= MAX_LAYER_BITS { sets as u32 } else { 0 },
             pred_off,
             pred,
             to_goal,
@@ -271,11 +329,19 @@ impl<'e, 'a> Engine<'e, 'a> {
         }
     }
 
-    fn h_back(&self, comp: &Comp, a: usize, cell: u32, tba: u32) -> u32 {
+    /// Lower bound on the steps back to the cycle's target for local agent `a` at
+    /// `(cell, tba)` having visited the joint sets `mask`.
+    fn h_back(&self, comp: &Comp, a: usize, cell: u32, tba: u32, mask: u64) -> u32 {
         let g = comp.agents[a];
         match &self.relaxed[g] {
             Some(r) => match r.node(cell, tba) {
-                Some(v) => comp.back[a].get(v as usize).copied().unwrap_or(0),
+                Some(v) => {
+                    let m = (mask >> comp.shift[a]) & r.full();
+                    comp.back[a]
+                        .get(((v as usize) << r.bits) | m as usize)
+                        .copied()
+                        .unwrap_or(0)
+                }
                 None => 0,
             },
             None => 0,
@@ -285,7 +351,11 @@ impl<'e, 'a> Engine<'e, 'a> {
     fn h(&self, comp: &Comp, a: usize, cell: u32, tba: u32, prune: &Prune) -> u32 {
         match prune {
             Prune::Goal(_) => self.h_goal(comp.agents[a], cell, tba),
-            Prune::Back(_) => self.h_back(comp, a, cell, tba),
+            Prune::Back(_, mask) => {
+                let g = comp.agents[a];
+                let acc = self.auts[g].accepting(tba) << comp.shift[a];
+                self.h_back(comp, a, cell, tba, mask | acc)
+            }
         }
     }
 
@@ -310,7 +380,7 @@ impl<'e, 'a> Engine<'e, 'a> {
         let (c, t) = (st[1 + 2 * a], st[2 + 2 * a]);
         let cell = self.cell(c);
         let limit = match prune {
-            Prune::Goal(l) | Prune::Back(l) => *l,
+            Prune::Goal(l) | Prune::Back(l, _) => *l,
         };
         let mut out = Vec::new();
         for d in Dir::ALL {
@@ -336,12 +406,12 @@ impl<'e, 'a> Engine<'e, 'a> {
         &mut self,
         comp: &Comp,
         states: &[Vec<u32>],
-        prune: &Prune,
+        prunes: &[Prune],
     ) -> Vec<Vec<Vec<Move>>> {
         let m = comp.agents.len();
         let mut cands: Vec<Vec<Vec<Move>>> = Vec::with_capacity(states.len());
         let mut keys = Vec::new();
-        for st in states {
+        for (st, prune) in states.iter().zip(prunes) {
             let mut per = Vec::with_capacity(m);
             for a in 0..m {
                 let mv = self.candidate_moves(comp, st, a, prune);
@@ -557,7 +627,8 @@ impl<'e, 'a> Engine<'e, 'a> {
                         continue;
                     }
                     let limit = bound - depth - 1;
-                    let moves = self.batch_moves(&comp, &states, &Prune::Goal(limit));
+                    let prunes = vec![Prune::Goal(limit); states.len()];
+                    let moves = self.batch_moves(&comp, &states, &prunes);
                     for (k, per) in moves.iter().enumerate() {
                         let pid = chunk[k];
                         // States pruned by the bound, for the next bound.
@@ -660,21 +731,33 @@ impl<'e, 'a> Engine<'e, 'a> {
     /// among the shortest; only cycles of length `≤ cap` when `cap` is given.
     fn cycle(&mut self, comp: &mut Comp, s: &[u32], cap: Option<u32>) -> Result<CycleResult, Stop> {
         let m = comp.agents.len();
-        comp.back = (0..m)
-            .map(|a| {
-                let g = comp.agents[a];
-                match self.relaxed[g].as_mut() {
-                    Some(r) => match r.node(s[1 + 2 * a], s[2 + 2 * a]) {
-                        Some(v) => r.back_to(v).to_vec(),
-                        None => Vec::new(),
-                    },
-                    None => Vec::new(),
-                }
-            })
-            .collect();
+        comp.back = Vec::with_capacity(m);
+        let mut lower = 2u32;
+        for a in 0..m {
+            let g = comp.agents[a];
+            let (dist, lb) = match self.relaxed[g].as_mut() {
+                Some(r) => match r.node(s[1 + 2 * a], s[2 + 2 * a]) {
+                    Some(v) => {
+                        let lb = r.min_cycle(v);
+                        (r.back_to(v).to_vec(), lb)
+                    }
+                    None => (Vec::new(), 2),
+                },
+                None => (Vec::new(), 2),
+            };
+            comp.back.push(dist);
+            if lb == INF {
+                // Not even the agent's relaxed product has an accepting cycle through it.
+                return Ok(CycleResult::Exhausted);
+            }
+            lower = lower.max(lb);
+        }
+        if cap.is_some_and(|c| lower > c) {
+            return Ok(CycleResult::Capped);
+        }
         let stride = 1 + 2 * m + 2;
         let full = comp.full;
-        let mut bound = 2u32;
+        let mut bound = lower;
         let mut buf = Vec::new();
         loop {
             if cap.is_some_and(|c| bound > c) {
@@ -705,12 +788,22 @@ impl<'e, 'a> Engine<'e, 'a> {
                         chunk.iter().map(|&id| table.get(id).to_vec()).collect();
                     let states: Vec<Vec<u32>> =
                         nodes.iter().map(|n| n[..1 + 2 * m].to_vec()).collect();
-                    let moves = self.batch_moves(comp, &states, &Prune::Back(limit));
+                    let prunes: Vec<Prune> = nodes
+                        .iter()
+                        .map(|n| {
+                            Prune::Back(
+                                limit,
+                                u64::from(n[1 + 2 * m]) | (u64::from(n[2 + 2 * m]) << 32),
+                            )
+                        })
+                        .collect();
+                    let moves = self.batch_moves(comp, &states, &prunes);
                     for (k, per) in moves.iter().enumerate() {
                         let pid = chunk[k];
                         let node = &nodes[k];
                         let mask = u64::from(node[1 + 2 * m]) | (u64::from(node[2 + 2 * m]) << 32);
-                        next_bound = next_bound.min(self.min_pruned_back(comp, &states[k], depth, limit));
+                        next_bound = next_bound
+                            .min(self.min_pruned_back(comp, &states[k], mask, depth, limit));
                         let mut hit = None;
                         let auts = &self.auts;
                         let (table_r, parent_r, next_r, budget) =
@@ -767,7 +860,14 @@ impl<'e, 'a> Engine<'e, 'a> {
         }
     }
 
-    fn min_pruned_back(&mut self, comp: &Comp, st: &[u32], depth: u32, limit: u32) -> u32 {
+    fn min_pruned_back(
+        &mut self,
+        comp: &Comp,
+        st: &[u32],
+        mask: u64,
+        depth: u32,
+        limit: u32,
+    ) -> u32 {
         let m = comp.agents.len();
         let mut best_all = Vec::with_capacity(m);
         let mut best_over = Vec::with_capacity(m);
@@ -784,7 +884,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                 let letter = self.letters[g][ti as usize];
                 let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
                 for t2 in nexts {
-                    let hv = self.h_back(comp, a, ti, t2);
+                    let hv = self.h(comp, a, ti, t2, &Prune::Back(limit, mask));
                     lo = lo.min(hv);
                     if hv > limit {
                         over = over.min(hv);

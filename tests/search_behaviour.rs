@@ -1,0 +1,282 @@
+//! Behaviour of the search beyond completeness: limits are reported as limits, determinism
+//! whatever the thread count, geometry-only infeasibility, blocking after validation, solver
+//! failures never reported as infeasibility, independent components, timed words, and a
+//! documentation file for every diagnostic code of the search.
+
+use mitlc::abstraction::{
+    Abstraction, GeometricOracle, TransitionKey, TransitionOracle, TransitionResult,
+};
+use mitlc::geometry::{Dir, Hex};
+use mitlc::model::Model;
+use mitlc::rational::{q, Q};
+use mitlc::search::testing::*;
+use mitlc::search::{
+    plan_word, recheck, search, Limit, NoPlanReason, Plan, SearchLimits, SearchOutcome,
+};
+
+fn three(k_window: (i128, i128)) -> (Model, Vec<TestTask>) {
+    let h = Hex::new;
+    let tasks = vec![
+        TestTask::Eventually(Eventually::new("red", q(k_window.0), Some(q(k_window.1)))),
+        TestTask::Eventually(Eventually::new("green", q(0), Some(q(6)))),
+        TestTask::Recurrence(Recurrence::new("grey", "blue")),
+    ];
+    let agents = vec![
+        AgentSpec::new("a1", h(0, 2))
+            .prop("red", &[h(2, -1)])
+            .neighbours(&[1, 2])
+            .task(tasks[0].formula()),
+        AgentSpec::new("a2", h(-2, 0))
+            .prop("green", &[h(-2, -1)])
+            .neighbours(&[0, 2])
+            .task(tasks[1].formula()),
+        AgentSpec::new("a3", h(1, -1))
+            .prop("grey", &[h(1, -2)])
+            .prop("blue", &[h(2, -2)])
+            .neighbours(&[0, 1])
+            .task(tasks[2].formula()),
+    ];
+    (model([-4.5, 4.5], [-4.5, 4.5], 1.0, q(3), agents), tasks)
+}
+
+fn run(
+    model: &Model,
+    tasks: &[TestTask],
+    abs: &mut Abstraction<'_>,
+    limits: SearchLimits,
+) -> SearchOutcome {
+    let refs: Vec<Option<&TestTask>> = tasks.iter().map(Some).collect();
+    search(model, &refs, abs, &limits).unwrap()
+}
+
+fn big() -> SearchLimits {
+    SearchLimits {
+        max_states: 10_000_000,
+        max_seconds: 600.0,
+    }
+}
+
+fn plan_of(o: SearchOutcome) -> Plan {
+    match o {
+        SearchOutcome::Plan(p) => p,
+        other => panic!("expected a plan: {other:?}"),
+    }
+}
+
+#[test]
+fn same_plan_whatever_the_thread_count() {
+    let (m, tasks) = three((6, 12));
+    let oracle = ProximityOracle { grid: &m.grid, k: 4 };
+    let mut outs = Vec::new();
+    for threads in [1, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let o = pool.install(|| {
+            let mut abs = Abstraction::new(&oracle, &m.grid);
+            run(&m, &tasks, &mut abs, big())
+        });
+        outs.push(format!("{o:?}"));
+    }
+    assert!(outs[0].starts_with("Plan("), "{}", outs[0]);
+    assert_eq!(outs[0], outs[1]);
+}
+
+#[test]
+fn hitting_the_state_limit_is_a_limit_not_infeasibility() {
+    let (m, tasks) = three((6, 12));
+    let oracle = GeometricOracle { grid: &m.grid };
+    let mut abs = Abstraction::new(&oracle, &m.grid);
+    let o = run(
+        &m,
+        &tasks,
+        &mut abs,
+        SearchLimits {
+            max_states: 50,
+            max_seconds: 600.0,
+        },
+    );
+    match &o {
+        SearchOutcome::LimitReached { which, explored } => {
+            assert_eq!(*which, Limit::States);
+            assert!(*explored > 50);
+        }
+        other => panic!("{other:?}"),
+    }
+    let d = o.diagnostic(&m).unwrap();
+    assert_eq!(d.code, "E0603");
+    // a time budget of zero is hit at the first check
+    let mut abs = Abstraction::new(&oracle, &m.grid);
+    let o = run(
+        &m,
+        &tasks,
+        &mut abs,
+        SearchLimits {
+            max_states: 10_000_000,
+            max_seconds: 0.0,
+        },
+    );
+    assert!(matches!(
+        o,
+        SearchOutcome::LimitReached {
+            which: Limit::Seconds,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn a_window_closing_too_early_is_infeasible_on_the_geometry_alone() {
+    // red is 3 steps away (T = 3: time 9), the window closes at 6
+    let (m, tasks) = three((0, 6));
+    let oracle = GeometricOracle { grid: &m.grid };
+    let mut abs = Abstraction::new(&oracle, &m.grid);
+    let o = run(&m, &tasks, &mut abs, big());
+    match &o {
+        SearchOutcome::NoPlan { reason, .. } => {
+            assert_eq!(*reason, NoPlanReason::GeometryAlone { agent: 0 })
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(o.diagnostic(&m).unwrap().code, "E0605");
+    // no transition was asked: the geometric test comes first
+    assert_eq!(abs.stats().decided, 0);
+}
+
+#[test]
+fn blocked_transitions_are_avoided_by_the_next_search() {
+    let (m, tasks) = three((6, 12));
+    let oracle = GeometricOracle { grid: &m.grid };
+    let mut abs = Abstraction::new(&oracle, &m.grid);
+    let first = plan_of(run(&m, &tasks, &mut abs, big()));
+    // block agent 0's first transition in its context
+    let r = &first.agents[0];
+    let dir = Dir::ALL
+        .into_iter()
+        .find(|d| r.cells[0].step(*d) == r.cells[1])
+        .unwrap();
+    let key = TransitionKey {
+        agent: 0,
+        cell: r.cells[0],
+        dir,
+        context: vec![first.agents[1].cells[0], first.agents[2].cells[0]],
+        initial: false,
+    };
+    abs.block(&key, "corridor violated at t = 1.4");
+    let second = plan_of(run(&m, &tasks, &mut abs, big()));
+    assert_ne!(second.agents[0].cells[1], first.agents[0].cells[1]);
+    assert_eq!(second.stats.abstraction.invalidated, 1);
+    let enabled = |k: &TransitionKey| abs.get(k).is_some_and(|r| r.enabled);
+    let holds = |i: usize, w: &mitlc::mitl::word::LassoWord| tasks[i].holds(w);
+    recheck(&second, &m, &enabled, &holds).unwrap();
+    // and the first plan no longer passes the re-check
+    assert!(recheck(&first, &m, &enabled, &holds).is_err());
+}
+
+/// The solver fails on every move into the red cell.
+struct FailsOnRed<'g> {
+    grid: &'g mitlc::geometry::Grid,
+}
+impl TransitionOracle for FailsOnRed<'_> {
+    fn decide(&self, key: &TransitionKey) -> TransitionResult {
+        if key.target() == Hex::new(2, -1) {
+            TransitionResult::solver_failure("MaxIterations")
+        } else {
+            GeometricOracle { grid: self.grid }.decide(key)
+        }
+    }
+}
+
+#[test]
+fn solver_failures_are_not_reported_as_infeasibility() {
+    let (m, tasks) = three((6, 12));
+    let oracle = FailsOnRed { grid: &m.grid };
+    let mut abs = Abstraction::new(&oracle, &m.grid);
+    let o = run(&m, &tasks, &mut abs, big());
+    match &o {
+        SearchOutcome::NoPlan {
+            reason: NoPlanReason::Exhausted {
+                solver_failures, ..
+            },
+            ..
+        } => assert!(*solver_failures > 0),
+        other => panic!("{other:?}"),
+    }
+    let d = o.diagnostic(&m).unwrap();
+    assert_eq!(d.code, "E0607");
+    assert!(d.message.contains("solver failed"), "{}", d.message);
+}
+
+#[test]
+fn uncoupled_agents_are_planned_independently() {
+    let h = Hex::new;
+    let tasks = vec![
+        TestTask::Eventually(Eventually::new("p", q(0), Some(q(100)))),
+        TestTask::Eventually(Eventually::new("p", q(0), Some(q(100)))),
+    ];
+    let agents = vec![
+        AgentSpec::new("near", h(0, 0)).prop("p", &[h(1, 0)]),
+        AgentSpec::new("far", h(-3, 0)).prop("p", &[h(3, 0)]),
+    ];
+    let m = model([-6.0, 6.0], [-6.0, 6.0], 1.0, q(1), agents);
+    let oracle = GeometricOracle { grid: &m.grid };
+    let mut abs = Abstraction::new(&oracle, &m.grid);
+    let p = plan_of(run(&m, &tasks, &mut abs, big()));
+    assert_eq!(p.components.len(), 2);
+    assert_eq!((p.components[0].prefix, p.components[1].prefix), (1, 6));
+    assert_eq!(p.agents[0].loop_start, 1);
+    assert_eq!(p.agents[1].loop_start, 6);
+}
+
+#[test]
+fn plan_words_are_timed_at_multiples_of_t() {
+    let (m, tasks) = three((6, 12));
+    let oracle = GeometricOracle { grid: &m.grid };
+    let decided = std::cell::Cell::new(0u64);
+    let mut abs = Abstraction::new(&oracle, &m.grid).with_progress(|d| decided.set(d));
+    let p = plan_of(run(&m, &tasks, &mut abs, big()));
+    assert_eq!(decided.get(), p.stats.abstraction.decided);
+    for (i, r) in p.agents.iter().enumerate() {
+        let w = plan_word(&p, i, &m).unwrap();
+        assert!(w.is_well_formed());
+        assert_eq!(w.len(), r.cells.len());
+        for (mu, t) in w.times.iter().enumerate() {
+            assert_eq!(*t, Q::from_integer(mu as i128) * q(3));
+        }
+        assert_eq!(w.period, Q::from_integer(r.cycle_len() as i128) * q(3));
+        assert_eq!(w.loop_start, r.loop_start);
+        assert!(tasks[i].holds(&w));
+    }
+    // the red visit is inside the window [6, 12]
+    let w = plan_word(&p, 0, &m).unwrap();
+    let red_at: Vec<Q> = (0..w.len())
+        .filter(|&k| w.letters[k].contains("red"))
+        .map(|k| w.times[k])
+        .collect();
+    assert!(red_at.iter().any(|t| *t >= q(6) && *t <= q(12)), "{red_at:?}");
+}
+
+#[test]
+fn every_search_code_has_its_documentation() {
+    let mut codes = std::collections::BTreeSet::new();
+    for dir in ["src/search", "src/abstraction", "src/emit"] {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let text = std::fs::read_to_string(e.unwrap().path()).unwrap();
+            let b = text.as_bytes();
+            for i in 0..b.len().saturating_sub(5) {
+                if &b[i..i + 3] == b"\"E0" && b[i + 1..i + 6].iter().skip(1).all(u8::is_ascii_digit)
+                {
+                    codes.insert(String::from_utf8(b[i + 1..i + 6].to_vec()).unwrap());
+                }
+            }
+        }
+    }
+    assert!(codes.len() >= 6, "{codes:?}");
+    for c in &codes {
+        assert!(c.as_str() >= "E0600" && c.as_str() <= "E0649", "{c} outside the range");
+        let doc = std::fs::read_to_string(format!("docs/errors/{c}.md"))
+            .unwrap_or_else(|_| panic!("docs/errors/{c}.md missing"));
+        assert!(doc.starts_with(&format!("# {c}: ")), "{c}: bad first line");
+    }
+}
