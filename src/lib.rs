@@ -15,6 +15,7 @@ pub mod ast;
 pub mod check;
 pub mod syntax;
 
+pub mod abstraction;
 pub mod dynamics;
 pub mod emit;
 pub mod mitl;
