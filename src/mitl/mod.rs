@@ -1,8 +1,17 @@
 //! MITL: the formula AST, its lowering to timed Büchi automata, and the direct evaluator of
 //! Definition 4 (the semantic oracle).
 
+pub mod eval;
+pub mod export;
 pub mod formula;
+pub mod ir;
+pub mod search;
+pub mod tba;
 pub mod word;
+
+pub use ir::delta;
+pub use search::{accepts, witness, witness_limited};
+pub use tba::{check_task, lower, Tba, TbaLimits, TbaState};
 
 use crate::rational::Q;
 use std::fmt::Debug;

@@ -1,0 +1,380 @@
+//! TBA acceptance of a lasso word, and emptiness with a witness lasso word.
+//!
+//! Both explore a finite graph and look for a reachable strongly connected component that
+//! has a cycle and meets every acceptance set (generalized Büchi):
+//! - [`accepts`]: nodes are (lasso position, automaton state); the word fixes the letters and
+//!   delays, so the graph is finite (clock values are saturated);
+//! - [`witness`]: nodes are automaton states; a step lets `d` ticks elapse, `1 ≤ d ≤ K + 1`
+//!   (larger delays saturate every clock exactly like `K + 1`), and reads a letter, one per
+//!   distinct letter guard of the location's edges (its positive part, the smallest letter
+//!   that satisfies it).
+
+use super::tba::{Tba, TbaState};
+use super::word::LassoWord;
+use super::Letter;
+use crate::rational::{self, Q};
+use std::collections::{BTreeSet, HashMap, VecDeque};
+use std::hash::Hash;
+
+struct Graph<N, L> {
+    ids: HashMap<N, u32>,
+    nodes: Vec<N>,
+    adj: Vec<Vec<(u32, L)>>,
+    /// Initial nodes with the label of the edge that reaches them.
+    init: Vec<(u32, L)>,
+}
+
+impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
+    /// Explores from `init`; `Err(n)` when more than `max_nodes` nodes are reachable.
+    fn explore(
+        init: Vec<(N, L)>,
+        mut succ: impl FnMut(&N, &mut Vec<(N, L)>),
+        max_nodes: usize,
+    ) -> Result<Self, usize> {
+        let mut g = Graph { ids: HashMap::new(), nodes: Vec::new(), adj: Vec::new(), init: Vec::new() };
+        let mut queue = VecDeque::new();
+        for (n, l) in init {
+            let (id, new) = g.intern(n);
+            if new {
+                queue.push_back(id);
+            }
+            g.init.push((id, l));
+        }
+        let mut buf = Vec::new();
+        while let Some(id) = queue.pop_front() {
+            if g.nodes.len() > max_nodes {
+                return Err(g.nodes.len());
+            }
+            buf.clear();
+            let n = g.nodes[id as usize].clone();
+            succ(&n, &mut buf);
+            let mut out = Vec::with_capacity(buf.len());
+            for (m, l) in buf.drain(..) {
+                let (mid, new) = g.intern(m);
+                if new {
+                    queue.push_back(mid);
+                }
+                out.push((mid, l));
+            }
+            g.adj[id as usize] = out;
+        }
+        Ok(g)
+    }
+
+    fn intern(&mut self, n: N) -> (u32, bool) {
+        if let Some(&id) = self.ids.get(&n) {
+            return (id, false);
+        }
+        let id = self.nodes.len() as u32;
+        self.ids.insert(n.clone(), id);
+        self.nodes.push(n);
+        self.adj.push(Vec::new());
+        (id, true)
+    }
+
+    /// Strongly connected components (iterative Tarjan); `comp[v]` is v's component.
+    fn sccs(&self) -> (Vec<u32>, u32) {
+        let n = self.nodes.len();
+        let mut index = vec![u32::MAX; n];
+        let mut low = vec![0u32; n];
+        let mut on = vec![false; n];
+        let mut comp = vec![u32::MAX; n];
+        let mut stack: Vec<u32> = Vec::new();
+        let mut call: Vec<(u32, usize)> = Vec::new();
+        let mut counter = 0u32;
+        let mut ncomp = 0u32;
+        for s in 0..n as u32 {
+            if index[s as usize] != u32::MAX {
+                continue;
+            }
+            index[s as usize] = counter;
+            low[s as usize] = counter;
+            counter += 1;
+            stack.push(s);
+            on[s as usize] = true;
+            call.push((s, 0));
+            while let Some(&mut (v, ref mut i)) = call.last_mut() {
+                let vs = v as usize;
+                if *i < self.adj[vs].len() {
+                    let w = self.adj[vs][*i].0;
+                    *i += 1;
+                    let ws = w as usize;
+                    if index[ws] == u32::MAX {
+                        index[ws] = counter;
+                        low[ws] = counter;
+                        counter += 1;
+                        stack.push(w);
+                        on[ws] = true;
+                        call.push((w, 0));
+                    } else if on[ws] {
+                        low[vs] = low[vs].min(index[ws]);
+                    }
+                } else {
+                    call.pop();
+                    if let Some(&(u, _)) = call.last() {
+                        low[u as usize] = low[u as usize].min(low[vs]);
+                    }
+                    if low[vs] == index[vs] {
+                        while let Some(w) = stack.pop() {
+                            on[w as usize] = false;
+                            comp[w as usize] = ncomp;
+                            if w == v {
+                                break;
+                            }
+                        }
+                        ncomp += 1;
+                    }
+                }
+            }
+        }
+        (comp, ncomp)
+    }
+
+    /// The smallest node of the first (by smallest node) accepting component: one with a
+    /// cycle whose nodes together meet every set of `full`.
+    fn accepting_component(&self, acc: impl Fn(&N) -> u64, full: u64) -> Option<(u32, Vec<u32>)> {
+        let (comp, ncomp) = self.sccs();
+        let mut union = vec![0u64; ncomp as usize];
+        let mut cyclic = vec![false; ncomp as usize];
+        let mut first = vec![u32::MAX; ncomp as usize];
+        for v in 0..self.nodes.len() {
+            let c = comp[v] as usize;
+            union[c] |= acc(&self.nodes[v]);
+            first[c] = first[c].min(v as u32);
+            for (w, _) in &self.adj[v] {
+                if comp[*w as usize] as usize == c {
+                    cyclic[c] = true;
+                }
+            }
+        }
+        let best = (0..ncomp as usize)
+            .filter(|&c| cyclic[c] && union[c] & full == full)
+            .min_by_key(|&c| first[c])?;
+        Some((first[best], comp.iter().map(|&c| if c as usize == best { 1 } else { 0 }).collect()))
+    }
+
+    /// Shortest path (as edge list (from, edge index)) from any of `starts` to a node meeting
+    /// `goal`, moving only through `allowed` nodes. With `nonempty`, at least one edge.
+    fn path(
+        &self,
+        starts: &[u32],
+        goal: impl Fn(u32) -> bool,
+        allowed: impl Fn(u32) -> bool,
+        nonempty: bool,
+    ) -> Option<(u32, Vec<(u32, usize)>)> {
+        let mut parent: HashMap<u32, (u32, usize)> = HashMap::new();
+        let mut seen: BTreeSet<u32> = BTreeSet::new();
+        let mut queue = VecDeque::new();
+        for &s in starts {
+            if !nonempty && goal(s) {
+                return Some((s, Vec::new()));
+            }
+            if seen.insert(s) {
+                queue.push_back(s);
+            }
+        }
+        let mut seen_goal_via_edge: BTreeSet<u32> = BTreeSet::new();
+        while let Some(v) = queue.pop_front() {
+            for (i, (w, _)) in self.adj[v as usize].iter().enumerate() {
+                let w = *w;
+                if !allowed(w) {
+                    continue;
+                }
+                if goal(w) && seen_goal_via_edge.insert(w) {
+                    let mut steps = vec![(v, i)];
+                    let mut cur = v;
+                    while let Some(&(p, j)) = parent.get(&cur) {
+                        steps.push((p, j));
+                        cur = p;
+                    }
+                    steps.reverse();
+                    return Some((w, steps));
+                }
+                if seen.insert(w) {
+                    parent.insert(w, (v, i));
+                    queue.push_back(w);
+                }
+            }
+        }
+        None
+    }
+}
+
+/// Whether the automaton accepts the lasso word. Requires a well-formed word whose time
+/// stamps and period are multiples of δ (the contract); returns `false` otherwise.
+pub fn accepts(tba: &Tba, w: &LassoWord) -> bool {
+    accepts_limited(tba, w, usize::MAX).unwrap_or(false)
+}
+
+fn letter_mask(tba: &Tba, letter: &BTreeSet<String>) -> Letter {
+    let mut m = 0;
+    for (k, p) in tba.ir.props.iter().enumerate() {
+        if letter.contains(p) {
+            m |= 1 << k;
+        }
+    }
+    m
+}
+
+/// Like [`accepts`], `Err(n)` when more than `max_nodes` product nodes are reachable.
+pub fn accepts_limited(tba: &Tba, w: &LassoWord, max_nodes: usize) -> Result<bool, usize> {
+    if !w.is_well_formed() {
+        return Ok(false);
+    }
+    let n = w.len();
+    let to_ticks = |x: &Q| -> Option<i128> {
+        let t = rational::div(x, &tba.delta)?;
+        t.is_integer().then(|| *t.numer())
+    };
+    let mut ticks = Vec::with_capacity(n);
+    for t in &w.times {
+        match to_ticks(t) {
+            Some(t) => ticks.push(t),
+            None => return Ok(false),
+        }
+    }
+    let Some(period) = to_ticks(&w.period) else {
+        return Ok(false);
+    };
+    // delay[i]: ticks from position i to its successor position.
+    let mut delay = Vec::with_capacity(n);
+    for i in 0..n {
+        let d = if i + 1 < n { ticks[i + 1] - ticks[i] } else { ticks[w.loop_start] + period - ticks[n - 1] };
+        delay.push(u32::try_from(d).unwrap_or(u32::MAX).min(tba.saturation));
+    }
+    let letters: Vec<Letter> = w.letters.iter().map(|l| letter_mask(tba, l)).collect();
+    let init: Vec<((u32, TbaState), ())> =
+        tba.initial_states(letters[0]).into_iter().map(|s| ((0u32, s), ())).collect();
+    let mut buf = Vec::new();
+    let g = Graph::explore(
+        init,
+        |(pos, s): &(u32, TbaState), out: &mut Vec<((u32, TbaState), ())>| {
+            let i = *pos as usize;
+            let next = if i + 1 < n { i + 1 } else { w.loop_start };
+            buf.clear();
+            tba.step_ticks(s, delay[i], letters[next], &mut buf);
+            buf.sort();
+            buf.dedup();
+            for t in buf.drain(..) {
+                out.push(((next as u32, t), ()));
+            }
+        },
+        max_nodes,
+    )?;
+    let full = tba.full_acceptance();
+    Ok(g.accepting_component(|(_, s)| tba.locations[s.loc as usize].acc, full).is_some())
+}
+
+/// A lasso word accepted by the automaton (so, by the contract, satisfying its formula), or
+/// `None` when the automaton is empty. Explores the whole finite state space.
+pub fn witness(tba: &Tba) -> Option<LassoWord> {
+    witness_limited(tba, usize::MAX).unwrap_or(None)
+}
+
+/// Like [`witness`], `Err(n)` when more than `max_states` states are reachable.
+pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>, usize> {
+    let zero = TbaState { loc: 0, clocks: vec![0; tba.clocks.len()].into_boxed_slice() };
+    let mut letters0: Vec<Letter> = tba.cores[0].edges.iter().map(|e| e.pos).collect();
+    letters0.sort();
+    letters0.dedup();
+    let mut init = Vec::new();
+    let mut buf = Vec::new();
+    for &a in &letters0 {
+        buf.clear();
+        tba.step_ticks(&zero, 0, a, &mut buf);
+        buf.sort();
+        buf.dedup();
+        for s in buf.drain(..) {
+            init.push((s, (0u32, a)));
+        }
+    }
+    let mut letter_cache: HashMap<u32, Vec<Letter>> = HashMap::new();
+    let g = Graph::explore(
+        init,
+        |s: &TbaState, out: &mut Vec<(TbaState, (u32, Letter))>| {
+            let core = tba.locations[s.loc as usize].core;
+            let letters = letter_cache.entry(core).or_insert_with(|| {
+                let mut ls: Vec<Letter> = tba.cores[core as usize].edges.iter().map(|e| e.pos).collect();
+                ls.sort();
+                ls.dedup();
+                ls
+            });
+            let mut tmp = Vec::new();
+            for d in 1..=tba.saturation {
+                for &a in letters.iter() {
+                    tmp.clear();
+                    tba.step_ticks(s, d, a, &mut tmp);
+                    tmp.sort();
+                    tmp.dedup();
+                    for t in tmp.drain(..) {
+                        out.push((t, (d, a)));
+                    }
+                }
+            }
+            // Keep one edge per target (the first: smallest delay, then smallest letter).
+            let mut seen = BTreeSet::new();
+            out.retain(|(t, _)| seen.insert(t.clone()));
+        },
+        max_states,
+    )?;
+    let full = tba.full_acceptance();
+    let Some((s0, in_comp)) = g.accepting_component(|s| tba.locations[s.loc as usize].acc, full) else {
+        return Ok(None);
+    };
+    let inside = |v: u32| in_comp[v as usize] == 1;
+    // Prefix: from an initial node to s0.
+    let starts: Vec<u32> = g.init.iter().map(|(v, _)| *v).collect();
+    let Some((_, prefix)) = g.path(&starts, |v| v == s0, |_| true, false) else {
+        return Ok(None);
+    };
+    let first = prefix.first().map_or(s0, |(v, _)| *v);
+    let Some(&(_, (_, a0))) = g.init.iter().find(|(v, _)| *v == first) else {
+        return Ok(None);
+    };
+    // Cycle: from s0 through each acceptance set, back to s0.
+    let mut cycle: Vec<(u32, usize)> = Vec::new();
+    let mut cur = s0;
+    for k in 0..tba.acceptance.len() {
+        let bit = 1u64 << k;
+        let has = |v: u32| tba.locations[g.nodes[v as usize].loc as usize].acc & bit != 0;
+        if has(cur) {
+            continue;
+        }
+        let Some((end, steps)) = g.path(&[cur], has, inside, true) else {
+            return Ok(None);
+        };
+        cycle.extend(steps);
+        cur = end;
+    }
+    let Some((_, back)) = g.path(&[cur], |v| v == s0, inside, cycle.is_empty()) else {
+        return Ok(None);
+    };
+    cycle.extend(back);
+    if cycle.is_empty() {
+        return Ok(None);
+    }
+    // The word.
+    let name = |a: Letter| -> BTreeSet<String> {
+        tba.ir.props.iter().enumerate().filter(|(k, _)| a & (1 << k) != 0).map(|(_, p)| p.clone()).collect()
+    };
+    let mut letters = vec![name(a0)];
+    let mut t: i128 = 0;
+    let mut times = vec![rational::q(0)];
+    let label = |(v, i): (u32, usize)| g.adj[v as usize][i].1;
+    for &st in &prefix {
+        let (d, a) = label(st);
+        t += d as i128;
+        letters.push(name(a));
+        times.push(rational::q(t) * tba.delta);
+    }
+    let loop_start = letters.len();
+    let mut period: i128 = 0;
+    for &st in &cycle {
+        let (d, a) = label(st);
+        t += d as i128;
+        period += d as i128;
+        letters.push(name(a));
+        times.push(rational::q(t) * tba.delta);
+    }
+    Ok(Some(LassoWord { letters, times, loop_start, period: rational::q(period) * tba.delta }))
+}

@@ -1,0 +1,844 @@
+//! MITL to timed Büchi automata: obligation sets with ages (Ouaknine–Worrell style, made
+//! nondeterministic), exact on timed words whose time stamps are strictly increasing integer
+//! multiples of δ (see `docs/tba-contract.md`).
+//!
+//! # Construction
+//!
+//! Time is counted in ticks of δ. A *location* is a set of pending obligations, each a
+//! temporal subformula of the IR (`U`, `R`, `X`, `N`, see [`super::ir`]) with, when its
+//! interval needs one, a clock measuring the obligation's age (the time since the position
+//! that created it). Reading a position (an edge) processes every pending obligation and the
+//! formulas required at this position:
+//!
+//! - `a U_I b` at age `x`: either *fulfil* (`x ∈ I` and `b` now) or *postpone* (`a` now, the
+//!   obligation is carried to the next position, allowed only while `x < sup I`);
+//! - `a R_I b` at age `x`: `x ∈ I ⇒ b` now, and unless `a` holds now (released) or
+//!   `x ≥ sup I` (discharged) the obligation is carried;
+//! - `X_I a` (created here, carried) is resolved at the next position: age `∈ I` and `a` there;
+//!   `N_I a` likewise with age `∉ I` or `a`;
+//! - formulas required now are expanded: literals constrain the letter, `∧` both, `∨` a
+//!   choice, a temporal operator creates a new obligation of age 0, processed at once.
+//!
+//! Clock constraints on ages become the edge's clock guard (an integer interval of ticks per
+//! clock), new carried obligations reset their clock. Copies of one obligation:
+//! - intervals `[0, ∞)`-like (lower bound 0, no upper bound) need no clock at all;
+//! - `U` with lower bound 0 and a finite upper bound keeps one copy, the oldest (it implies
+//!   the younger ones); `R` with lower bound 0 keeps the youngest, `R` with no upper bound the
+//!   oldest (same argument, dual);
+//! - `a U_[l,∞) b` with `l > 0` is split in two phases: while a copy's age is below `l` it
+//!   only needs `a` (every copy is kept: distinct ages below `l`, so `l/δ` clocks); at the
+//!   first position where its age is ≥ `l` it turns into the clockless `a U_[0,∞) b`, whose
+//!   copies are all equivalent and merge. (Keeping only the youngest copy instead would be
+//!   sound but not complete with Büchi acceptance: under `G F_[2,∞) p` with events every tick,
+//!   the youngest copy is always 1 tick old.)
+//! - two-sided intervals `[a, b]` with `a > 0` keep every copy; carried copies have distinct
+//!   ages in `[0, b)`, so `b/δ` clocks suffice (a new copy takes the lowest free one).
+//!
+//! Acceptance (Gastin–Oddoux): one set per clockless `U_[0,∞)`; a location is in set `k` iff
+//! the step that entered it did not postpone a pending copy of that `U` (all its copies are
+//! equivalent, so "some copy is fulfilled infinitely often" is exact).
+//!
+//! The location graph reachable from the initial location is built explicitly, with explicit
+//! limits. The run semantics (the trait [`TimedAutomaton`]) keeps integer clock values in
+//! ticks, saturated at `max constant + 1`.
+
+use super::ir::{Id, Ir, Node, TickIv};
+use super::{Letter, TimedAutomaton};
+use crate::diag::Diagnostic;
+use crate::mitl::formula::Formula;
+use crate::rational::{self, Q};
+use crate::span::Span;
+use std::collections::{BTreeSet, HashMap};
+
+/// Explicit size limits of the lowering.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TbaLimits {
+    pub max_locations: u32,
+    pub max_formula_size: u32,
+}
+
+impl Default for TbaLimits {
+    fn default() -> Self {
+        TbaLimits {
+            max_locations: 100_000,
+            max_formula_size: 200,
+        }
+    }
+}
+
+/// Most clocks an automaton may have (each is a slot of an obligation copy).
+pub const MAX_CLOCKS: usize = 256;
+/// Most edges per location allowed, times `max_locations`, for the whole automaton.
+pub const EDGES_PER_LOCATION: u64 = 64;
+
+/// How the copies of one temporal obligation are kept.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Copies {
+    /// No clock: the age never matters beyond "created now".
+    Clockless,
+    /// One copy on clock `clock`; keep the youngest (`true`) or the oldest copy.
+    Single { clock: u16, youngest: bool },
+    /// Every copy, on clocks `base .. base + count`.
+    Multi { base: u16, count: u16 },
+}
+
+/// A clock: copy `copy` of the obligation `obligation` (an IR node).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ClockInfo {
+    pub obligation: Id,
+    pub copy: u16,
+}
+
+/// A clock guard atom: `lo·δ ≤ clock ≤ hi·δ` (`hi == None`: no upper bound).
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ClockGuard {
+    pub clock: u16,
+    pub lo: u32,
+    pub hi: Option<u32>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Edge {
+    pub target: u32,
+    /// Letter guard: the propositions that must be true (`pos`) and false (`neg`).
+    pub pos: u64,
+    pub neg: u64,
+    /// Conjunction, sorted by clock, at most one atom per clock.
+    pub guard: Vec<ClockGuard>,
+    /// Clocks reset to 0 on this edge, sorted.
+    pub resets: Vec<u16>,
+    /// Clocks active in the target and not reset (their value is kept).
+    pub(crate) keep: Vec<u16>,
+}
+
+/// A set of pending obligations, shared by the locations that differ only in acceptance.
+#[derive(Clone, Debug)]
+pub struct Core {
+    /// The initial core: the whole formula is required at the next position read.
+    pub root: bool,
+    /// Pending obligations: IR node and its clock, sorted.
+    pub obligations: Vec<(Id, Option<u16>)>,
+    /// Invariant: `clock ≤ bound` (ticks), sorted by clock.
+    pub invariant: Vec<(u16, u32)>,
+    /// Clocks in use, sorted.
+    pub active: Vec<u16>,
+    pub edges: Vec<Edge>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    pub core: u32,
+    /// Bit `k`: the location is in acceptance set `k`.
+    pub acc: u64,
+}
+
+/// A timed Büchi automaton for one formula (the initial location is 0).
+#[derive(Clone, Debug)]
+pub struct Tba {
+    pub ir: Ir,
+    /// The formula as written (canonical form) and its span.
+    pub formula: String,
+    pub span: Span,
+    pub delta: Q,
+    /// Clock values saturate at this many ticks (largest constant + 1).
+    pub saturation: u32,
+    pub clocks: Vec<ClockInfo>,
+    /// Per IR node, how its copies are kept (`None` for non-temporal nodes).
+    pub copies: Vec<Option<Copies>>,
+    /// Acceptance set `k` belongs to the unbounded until `acceptance[k]` (an IR node).
+    pub acceptance: Vec<Id>,
+    pub locations: Vec<Location>,
+    pub cores: Vec<Core>,
+}
+
+/// A run state: location and clock values in ticks (saturated; unused clocks are 0).
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct TbaState {
+    pub loc: u32,
+    pub clocks: Box<[u32]>,
+}
+
+// ---------------------------------------------------------------------------------------
+// Expansion of one core into its edges.
+
+#[derive(Clone, Copy, Debug)]
+enum Req {
+    Now(Id),
+    Pending(Id, Option<u16>),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Src {
+    New,
+    Old(Option<u16>),
+}
+
+#[derive(Clone, Copy)]
+enum Age {
+    Static(u32),
+    Clock(u16),
+}
+
+#[derive(Clone, Debug, Default)]
+struct Partial {
+    pos: u64,
+    neg: u64,
+    guard: Vec<ClockGuard>,
+    carried: Vec<(Id, Src)>,
+    postponed: u64,
+    done: Vec<Id>,
+}
+
+impl Partial {
+    /// Constrains `age` to `[lo, hi]`; false when that is impossible.
+    fn constrain(&mut self, age: Age, lo: u32, hi: Option<u32>) -> bool {
+        match age {
+            Age::Static(v) => v >= lo && hi.is_none_or(|h| v <= h),
+            Age::Clock(c) => {
+                let g = match self.guard.iter_mut().find(|g| g.clock == c) {
+                    Some(g) => g,
+                    None => {
+                        self.guard.push(ClockGuard {
+                            clock: c,
+                            lo: 0,
+                            hi: None,
+                        });
+                        let n = self.guard.len() - 1;
+                        &mut self.guard[n]
+                    }
+                };
+                g.lo = g.lo.max(lo);
+                g.hi = match (g.hi, hi) {
+                    (Some(a), Some(b)) => Some(a.min(b)),
+                    (a, None) => a,
+                    (None, b) => b,
+                };
+                // A pending obligation was created at an earlier position: its age is ≥ 1.
+                g.hi.is_none_or(|h| h >= g.lo.max(1))
+            }
+        }
+    }
+}
+
+struct Expander<'a> {
+    ir: &'a Ir,
+    copies: &'a [Option<Copies>],
+    acc_index: &'a [Option<u8>],
+    budget: u64,
+}
+
+struct Exhausted;
+
+impl Expander<'_> {
+    fn expand(
+        &mut self,
+        mut p: Partial,
+        mut stack: Vec<Req>,
+        out: &mut Vec<Partial>,
+    ) -> Result<(), Exhausted> {
+        if self.budget == 0 {
+            return Err(Exhausted);
+        }
+        self.budget -= 1;
+        while let Some(req) = stack.pop() {
+            let (id, pending) = match req {
+                Req::Now(id) => {
+                    if p.done.contains(&id) {
+                        continue;
+                    }
+                    p.done.push(id);
+                    (id, None)
+                }
+                Req::Pending(id, c) => (id, Some(c)),
+            };
+            let age = match pending {
+                None => Age::Static(0),
+                Some(Some(c)) => Age::Clock(c),
+                Some(None) => Age::Static(1),
+            };
+            let src = match pending {
+                None => Src::New,
+                Some(c) => Src::Old(c),
+            };
+            // Each branch: (clock region lo, hi, formulas required now, carry?).
+            let mut branches: Vec<(u32, Option<u32>, Vec<Id>, bool)> = Vec::new();
+            match self.ir.node(id) {
+                Node::True => continue,
+                Node::False => return Ok(()),
+                Node::Lit(k, positive) => {
+                    let bit = 1u64 << k;
+                    if *positive {
+                        if p.neg & bit != 0 {
+                            return Ok(());
+                        }
+                        p.pos |= bit;
+                    } else {
+                        if p.pos & bit != 0 {
+                            return Ok(());
+                        }
+                        p.neg |= bit;
+                    }
+                    continue;
+                }
+                Node::And(a, b) => {
+                    stack.push(Req::Now(*b));
+                    stack.push(Req::Now(*a));
+                    continue;
+                }
+                Node::Or(a, b) => {
+                    branches.push((0, None, vec![*a], false));
+                    branches.push((0, None, vec![*b], false));
+                }
+                Node::Next(t, a) | Node::WNext(t, a) => {
+                    if pending.is_none() {
+                        p.carried.push((id, Src::New));
+                        continue;
+                    }
+                    let weak = matches!(self.ir.node(id), Node::WNext(..));
+                    branches.push((t.lo, t.hi, vec![*a], false));
+                    if weak {
+                        if t.lo > 0 {
+                            branches.push((0, Some(t.lo - 1), vec![], false));
+                        }
+                        if let Some(h) = t.hi {
+                            branches.push((h + 1, None, vec![], false));
+                        }
+                    }
+                }
+                Node::Until(t, a, b) if t.hi.is_none() && t.lo > 0 => {
+                    // Phase 1 of `a U_[l,∞) b`: while the age is below l, `a` holds and the
+                    // copy is carried; at the first position with age ≥ l it becomes the
+                    // untimed `a U b` (one merged, clockless obligation with a Büchi set).
+                    let Some(u) = self.ir.find(&Ir::untimed_until(*a, *b)) else {
+                        return Ok(());
+                    };
+                    branches.push((t.lo, None, vec![u], false));
+                    branches.push((0, Some(t.lo - 1), vec![*a], true));
+                }
+                Node::Until(t, a, b) => {
+                    branches.push((t.lo, t.hi, vec![*b], false));
+                    match t.hi_raw {
+                        None => branches.push((0, None, vec![*a], true)),
+                        Some(0) => {}
+                        Some(h) => branches.push((0, Some(h - 1), vec![*a], true)),
+                    }
+                }
+                Node::Release(t, a, b) => release_branches(t, *a, *b, &mut branches),
+            }
+            let is_until_unbounded = matches!(self.ir.node(id), Node::Until(t, ..) if t.clockless());
+            for (lo, hi, reqs, carry) in branches {
+                let mut q = p.clone();
+                if !q.constrain(age, lo, hi) {
+                    continue;
+                }
+                let mut st = stack.clone();
+                for r in reqs {
+                    st.push(Req::Now(r));
+                }
+                if carry {
+                    q.carried.push((id, src));
+                    if let (Some(_), true) = (pending, is_until_unbounded) {
+                        if let Some(k) = self.acc_index[id as usize] {
+                            q.postponed |= 1u64 << k;
+                        }
+                    }
+                }
+                self.expand(q, st, out)?;
+            }
+            return Ok(());
+        }
+        out.push(p);
+        Ok(())
+    }
+
+    /// The target core of a finished partial edge: obligations with clocks, and resets.
+    /// `None` when the copies do not fit (semantically impossible, see `Copies::Multi`).
+    fn target(&self, p: &Partial) -> Option<(Vec<(Id, Option<u16>)>, Vec<u16>)> {
+        let mut carried = p.carried.clone();
+        carried.sort();
+        carried.dedup();
+        let mut obls = Vec::new();
+        let mut resets = Vec::new();
+        let mut i = 0;
+        while i < carried.len() {
+            let id = carried[i].0;
+            let mut j = i;
+            while j < carried.len() && carried[j].0 == id {
+                j += 1;
+            }
+            let group = &carried[i..j];
+            let has_new = group.iter().any(|(_, s)| *s == Src::New);
+            let olds: Vec<u16> = group
+                .iter()
+                .filter_map(|(_, s)| match s {
+                    Src::Old(Some(c)) => Some(*c),
+                    _ => None,
+                })
+                .collect();
+            let has_old = group.iter().any(|(_, s)| matches!(s, Src::Old(_)));
+            match self.copies[id as usize] {
+                Some(Copies::Clockless) | None => obls.push((id, None)),
+                Some(Copies::Single { clock, youngest }) => {
+                    obls.push((id, Some(clock)));
+                    if has_new && (youngest || !has_old) {
+                        resets.push(clock);
+                    }
+                }
+                Some(Copies::Multi { base, count }) => {
+                    for &c in &olds {
+                        obls.push((id, Some(c)));
+                    }
+                    if has_new {
+                        let free = (base..base + count).find(|c| !olds.contains(c))?;
+                        obls.push((id, Some(free)));
+                        resets.push(free);
+                    }
+                }
+            }
+            i = j;
+        }
+        obls.sort();
+        resets.sort();
+        Some((obls, resets))
+    }
+}
+
+fn release_branches(
+    t: &TickIv,
+    a: Id,
+    b: Id,
+    branches: &mut Vec<(u32, Option<u32>, Vec<Id>, bool)>,
+) {
+    // Regions of the age x: below I, in I and carriable (x < sup I), in I at sup I (closed
+    // upper end), beyond I (discharged: nothing left to check).
+    let carry_hi = t.hi_raw.map(|h| h.checked_sub(1));
+    let in_c_hi = match (t.hi, carry_hi) {
+        (Some(h), Some(Some(c))) => Some(Some(h.min(c))),
+        (Some(_), Some(None)) => None, // sup I = 0: nothing carriable
+        (None, _) => Some(None),
+        (Some(h), None) => Some(Some(h)),
+    };
+    if let Some(hi) = in_c_hi {
+        if hi.is_none_or(|h| h >= t.lo) {
+            branches.push((t.lo, hi, vec![b, a], false));
+            branches.push((t.lo, hi, vec![b], true));
+        }
+    }
+    if let (Some(h), Some(raw)) = (t.hi, t.hi_raw) {
+        if h >= raw && h >= t.lo {
+            // closed upper end: x = sup I is in I but nothing can follow
+            branches.push((raw, Some(h), vec![b], false));
+        }
+    }
+    if t.lo > 0 {
+        branches.push((0, Some(t.lo - 1), vec![a], false));
+        branches.push((0, Some(t.lo - 1), vec![], true));
+    }
+    if let Some(h) = t.hi {
+        branches.push((h + 1, None, vec![], false));
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Lowering.
+
+fn limit_diag(f: &Formula, what: String, note: String) -> Diagnostic {
+    Diagnostic::error("E0402", format!("the task's automaton exceeds a limit: {what}"))
+        .at(f.span, "this task")
+        .with_note(note)
+        .with_help("raise `max_tba_locations` in the spec's limits, or simplify the task (smaller interval bounds relative to the step T shrink the automaton)")
+}
+
+/// Lowers `f` over the alphabet `props` (the agent's Σ_i, in order: letter bit `k` is
+/// `props[k]`) with the transition time `step` (T).
+pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Result<Tba, Diagnostic> {
+    let size = f.size();
+    if size > limits.max_formula_size as usize {
+        return Err(Diagnostic::error(
+            "E0401",
+            format!(
+                "the task has {size} operators and atoms, more than the limit {}",
+                limits.max_formula_size
+            ),
+        )
+        .at(f.span, "this formula")
+        .with_help("raise `max_formula_size` in the spec's limits, or split the task"));
+    }
+    if props.len() > 64 {
+        return Err(Diagnostic::error(
+            "E0405",
+            format!("the agent has {} propositions, at most 64 are supported", props.len()),
+        )
+        .at(f.span, "the task of this agent"));
+    }
+    let Some(delta) = super::ir::delta(step, f) else {
+        return Err(Diagnostic::error(
+            "E0406",
+            "cannot compute the time unit δ of the task (arithmetic overflow or a non-positive step)",
+        )
+        .at(f.span, "this task")
+        .with_note(format!("step T = {}", rational::display(step))));
+    };
+    let ir = Ir::build(f, props, delta)?;
+    let k = ir.max_constant();
+    let saturation = k + 1;
+
+    // Clocks and copy policies.
+    let mut clocks = Vec::new();
+    let mut copies = vec![None; ir.nodes.len()];
+    let mut acceptance = Vec::new();
+    let mut acc_index = vec![None; ir.nodes.len()];
+    for (id, n) in ir.nodes.iter().enumerate() {
+        let (t, is_until, is_next) = match n {
+            Node::Next(t, _) | Node::WNext(t, _) => (t, false, true),
+            Node::Until(t, ..) => (t, true, false),
+            Node::Release(t, ..) => (t, false, false),
+            _ => continue,
+        };
+        if is_until && t.clockless() {
+            if acceptance.len() >= 64 {
+                return Err(Diagnostic::error(
+                    "E0403",
+                    "the task has more than 64 unbounded until/eventually operators",
+                )
+                .at(ir.spans[id], "the 65th")
+                .with_note("each one is an acceptance set of the automaton"));
+            }
+            acc_index[id] = Some(acceptance.len() as u8);
+            acceptance.push(id as Id);
+        }
+        let base = clocks.len();
+        let c = if t.clockless() {
+            Copies::Clockless
+        } else if is_next {
+            Copies::Single { clock: base as u16, youngest: true }
+        } else if t.lo == 0 {
+            // lower bound 0: U keeps the oldest, R the youngest
+            Copies::Single { clock: base as u16, youngest: !is_until }
+        } else if t.hi.is_none() && !is_until {
+            Copies::Single { clock: base as u16, youngest: false }
+        } else {
+            // Two-sided: carried ages are distinct and below sup I. Until with no upper
+            // bound: carried phase-1 ages are distinct and below the lower bound.
+            let count = if is_until && t.hi.is_none() { t.lo } else { t.hi_raw.unwrap_or(1) } as usize;
+            if base + count > MAX_CLOCKS {
+                return Err(Diagnostic::error(
+                    "E0403",
+                    format!("the task needs more than {MAX_CLOCKS} clocks"),
+                )
+                .at(ir.spans[id], "this bounded operator alone needs one clock per tick of its upper bound")
+                .with_note(format!(
+                    "its upper bound is {count} ticks of δ = {}",
+                    rational::display(&delta)
+                ))
+                .with_help("use bounds that are small multiples of the step, or a lower bound 0"));
+            }
+            Copies::Multi { base: base as u16, count: count as u16 }
+        };
+        let count = match c {
+            Copies::Clockless => 0,
+            Copies::Single { .. } => 1,
+            Copies::Multi { count, .. } => count as usize,
+        };
+        if base + count > MAX_CLOCKS {
+            return Err(Diagnostic::error(
+                "E0403",
+                format!("the task needs more than {MAX_CLOCKS} clocks"),
+            )
+            .at(f.span, "this task"));
+        }
+        for i in 0..count {
+            clocks.push(ClockInfo { obligation: id as Id, copy: i as u16 });
+        }
+        copies[id] = Some(c);
+    }
+
+    let mut tba = Tba {
+        formula: f.to_string(),
+        span: f.span,
+        delta,
+        saturation,
+        clocks,
+        copies,
+        acceptance,
+        locations: Vec::new(),
+        cores: Vec::new(),
+        ir,
+    };
+    build_graph(&mut tba, &acc_index, f, limits)?;
+    Ok(tba)
+}
+
+fn build_graph(
+    tba: &mut Tba,
+    acc_index: &[Option<u8>],
+    f: &Formula,
+    limits: &TbaLimits,
+) -> Result<(), Diagnostic> {
+    let max_loc = limits.max_locations.max(1) as usize;
+    let max_edges = EDGES_PER_LOCATION.saturating_mul(limits.max_locations.max(1) as u64);
+    let full: u64 = if tba.acceptance.len() >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << tba.acceptance.len()) - 1
+    };
+    let mut core_ids: HashMap<(bool, Vec<(Id, Option<u16>)>), u32> = HashMap::new();
+    let mut loc_ids: HashMap<(u32, u64), u32> = HashMap::new();
+    let mut cores: Vec<Core> = Vec::new();
+    let mut locations: Vec<Location> = Vec::new();
+    let mut edge_total: u64 = 0;
+
+    let mk_core = |root: bool, obligations: Vec<(Id, Option<u16>)>, ir: &Ir| -> Core {
+        let mut invariant = Vec::new();
+        let mut active = Vec::new();
+        for &(id, c) in &obligations {
+            if let Some(c) = c {
+                active.push(c);
+                if let Node::Until(t, ..) | Node::Next(t, _) = ir.node(id) {
+                    if let Some(h) = t.hi {
+                        invariant.push((c, h));
+                    }
+                }
+            }
+        }
+        active.sort();
+        invariant.sort();
+        Core { root, obligations, invariant, active, edges: Vec::new() }
+    };
+
+    cores.push(mk_core(true, Vec::new(), &tba.ir));
+    core_ids.insert((true, Vec::new()), 0);
+    locations.push(Location { core: 0, acc: 0 });
+    loc_ids.insert((0, 0), 0);
+
+    let mut next_core = 0usize;
+    let mut exp = Expander {
+        ir: &tba.ir,
+        copies: &tba.copies,
+        acc_index,
+        budget: max_edges.saturating_mul(4).max(1 << 16),
+    };
+    while next_core < cores.len() {
+        let ci = next_core;
+        next_core += 1;
+        let mut stack = Vec::new();
+        for &(id, c) in cores[ci].obligations.iter().rev() {
+            stack.push(Req::Pending(id, c));
+        }
+        if cores[ci].root {
+            stack.push(Req::Now(tba.ir.root));
+        }
+        let mut partials = Vec::new();
+        if exp.expand(Partial::default(), stack, &mut partials).is_err() {
+            return Err(limit_diag(
+                f,
+                "too many edge combinations".into(),
+                format!("expansion stopped after {} steps ({} locations so far)", max_edges.saturating_mul(4).max(1 << 16), locations.len()),
+            ));
+        }
+        let mut edges = BTreeSet::new();
+        for p in partials {
+            let Some((obls, resets)) = exp.target(&p) else {
+                continue;
+            };
+            let key = (false, obls);
+            let core = match core_ids.get(&key) {
+                Some(&c) => c,
+                None => {
+                    let c = cores.len() as u32;
+                    cores.push(mk_core(false, key.1.clone(), &tba.ir));
+                    core_ids.insert(key, c);
+                    c
+                }
+            };
+            let acc = !p.postponed & full;
+            let loc = match loc_ids.get(&(core, acc)) {
+                Some(&l) => l,
+                None => {
+                    if locations.len() >= max_loc {
+                        return Err(limit_diag(
+                            f,
+                            format!("more than {max_loc} locations"),
+                            format!("{} clocks, δ = {}", tba.clocks.len(), rational::display(&tba.delta)),
+                        ));
+                    }
+                    let l = locations.len() as u32;
+                    locations.push(Location { core, acc });
+                    loc_ids.insert((core, acc), l);
+                    l
+                }
+            };
+            // Drop atoms implied by every pending age being ≥ 1 tick.
+            let mut guard: Vec<ClockGuard> = p
+                .guard
+                .iter()
+                .filter(|g| g.lo > 1 || g.hi.is_some())
+                .cloned()
+                .collect();
+            guard.sort();
+            let target_active = &cores[core as usize].active;
+            let keep = target_active
+                .iter()
+                .copied()
+                .filter(|c| !resets.contains(c))
+                .collect();
+            edges.insert(Edge { target: loc, pos: p.pos, neg: p.neg, guard, resets, keep });
+        }
+        edge_total += edges.len() as u64;
+        if edge_total > max_edges {
+            return Err(limit_diag(
+                f,
+                format!("more than {max_edges} edges"),
+                format!("{} locations so far", locations.len()),
+            ));
+        }
+        cores[ci].edges = edges.into_iter().collect();
+    }
+    tba.cores = cores;
+    tba.locations = locations;
+    Ok(())
+}
+
+impl Tba {
+    pub fn core_of(&self, loc: u32) -> &Core {
+        &self.cores[self.locations[loc as usize].core as usize]
+    }
+
+    /// Number of edges (over all locations).
+    pub fn edge_count(&self) -> usize {
+        self.locations
+            .iter()
+            .map(|l| self.cores[l.core as usize].edges.len())
+            .sum()
+    }
+
+    /// A delay as a number of ticks, saturated; `None` unless a positive multiple of δ.
+    pub fn delay_ticks(&self, delay: &Q) -> Option<u32> {
+        let t = rational::div(delay, &self.delta)?;
+        if !t.is_integer() || *t.numer() <= 0 {
+            return None;
+        }
+        Some(u32::try_from(*t.numer()).unwrap_or(u32::MAX).min(self.saturation))
+    }
+
+    fn zero(&self) -> Box<[u32]> {
+        vec![0u32; self.clocks.len()].into_boxed_slice()
+    }
+
+    /// The successors of `s` after `ticks` ticks (0 only from the initial location) and the
+    /// letter `letter`, appended to `out` (unsorted, may repeat).
+    pub fn step_ticks(&self, s: &TbaState, ticks: u32, letter: Letter, out: &mut Vec<TbaState>) {
+        let Some(loc) = self.locations.get(s.loc as usize) else {
+            return;
+        };
+        let core = &self.cores[loc.core as usize];
+        let mut v = s.clocks.clone();
+        for &c in &core.active {
+            let x = &mut v[c as usize];
+            *x = x.saturating_add(ticks).min(self.saturation);
+        }
+        for &(c, h) in &core.invariant {
+            if v[c as usize] > h {
+                return;
+            }
+        }
+        'edges: for e in &core.edges {
+            if letter & e.pos != e.pos || letter & e.neg != 0 {
+                continue;
+            }
+            for g in &e.guard {
+                let x = v[g.clock as usize];
+                if x < g.lo || g.hi.is_some_and(|h| x > h) {
+                    continue 'edges;
+                }
+            }
+            let mut w = self.zero();
+            for &c in &e.keep {
+                w[c as usize] = v[c as usize];
+            }
+            out.push(TbaState { loc: e.target, clocks: w });
+        }
+    }
+
+    /// The states after reading position 0 with `letter`.
+    pub fn initial_states(&self, letter: Letter) -> Vec<TbaState> {
+        let mut out = Vec::new();
+        let s = TbaState { loc: 0, clocks: self.zero() };
+        self.step_ticks(&s, 0, letter, &mut out);
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// A bit mask with all acceptance sets.
+    pub fn full_acceptance(&self) -> u64 {
+        if self.acceptance.len() >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << self.acceptance.len()) - 1
+        }
+    }
+}
+
+impl TimedAutomaton for Tba {
+    type State = TbaState;
+
+    fn props(&self) -> &[String] {
+        &self.ir.props
+    }
+
+    fn acceptance_sets(&self) -> usize {
+        self.acceptance.len()
+    }
+
+    fn initial(&self, letter: Letter) -> Vec<TbaState> {
+        self.initial_states(letter)
+    }
+
+    /// Empty when `delay` is not a positive integer multiple of δ (outside the contract).
+    fn successors(&self, s: &TbaState, delay: &Q, letter: Letter) -> Vec<TbaState> {
+        let Some(t) = self.delay_ticks(delay) else {
+            return Vec::new();
+        };
+        if s.loc == 0 {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        self.step_ticks(s, t, letter, &mut out);
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    fn accepting(&self, s: &TbaState) -> u64 {
+        self.locations.get(s.loc as usize).map_or(0, |l| l.acc)
+    }
+}
+
+/// The diagnostics of `mitlc check` for one task: lowering limits, and an error when no timed
+/// word (with time stamps in multiples of δ) satisfies the task.
+pub fn check_task(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Vec<Diagnostic> {
+    let tba = match lower(f, props, step, limits) {
+        Ok(t) => t,
+        Err(d) => return vec![d],
+    };
+    let budget = (limits.max_locations as usize).saturating_mul(64).max(1 << 16);
+    match super::search::witness_limited(&tba, budget) {
+        Ok(Some(_)) => Vec::new(),
+        Ok(None) => vec![Diagnostic::error("E0410", "the task is unsatisfiable: no timed word satisfies it")
+            .at(f.span, "no run can satisfy this formula")
+            .with_note(format!(
+                "decided exactly on timed words whose time stamps are multiples of δ = {} (every run of the agent is one: its time stamps are multiples of T = {})",
+                rational::display(&tba.delta),
+                rational::display(step)
+            ))
+            .with_help("check the interval bounds: a window that closes before it opens, or contradictory requirements at the same time")],
+        Err(n) => vec![Diagnostic::warning(
+            "W0401",
+            "satisfiability of the task was not decided: state limit of the emptiness check reached",
+        )
+        .at(f.span, "this task")
+        .with_note(format!("{n} automaton states explored ({} locations, {} clocks)", tba.locations.len(), tba.clocks.len()))
+        .with_help("raise `max_tba_locations` to let the check explore more states")],
+    }
+}

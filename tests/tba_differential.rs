@@ -1,0 +1,216 @@
+//! Differential test of the lowering against the direct evaluator of Definition 4:
+//! for random formulas and random lasso words whose time stamps are multiples of δ,
+//! `accepts(lower(f), w) == holds(f, w)`; and the emptiness witness satisfies the formula.
+//!
+//! The normal run checks 1,200 formulas × 10 words = 12,000 cases with small bounds. The
+//! ignored test `differential_long` (run with `cargo test --test tba_differential -- --ignored`)
+//! checks 10,000 formulas × 20 words with larger bounds.
+
+mod tba_util;
+
+use mitlc::mitl::eval::holds;
+use mitlc::mitl::formula::{Formula, Interval};
+use mitlc::mitl::word::LassoWord;
+use mitlc::mitl::{accepts, lower, witness, Tba, TbaLimits};
+use mitlc::rational::{q, Q};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestRunner};
+use std::collections::BTreeSet;
+use tba_util::*;
+
+const PROPS: [&str; 3] = ["p", "q", "r"];
+
+fn interval(max_bound: i128) -> impl Strategy<Value = (i128, bool, Option<i128>, bool)> {
+    (0..=max_bound, any::<bool>(), prop::option::weighted(0.7, 1..=max_bound), any::<bool>())
+        .prop_map(|(lo, lc, len, hc)| (lo, lc, len.map(|l| lo + l), hc))
+}
+
+#[derive(Clone, Debug)]
+enum F {
+    Atom(usize),
+    True,
+    False,
+    Not(Box<F>),
+    And(Box<F>, Box<F>),
+    Or(Box<F>, Box<F>),
+    Imp(Box<F>, Box<F>),
+    Next((i128, bool, Option<i128>, bool), Box<F>),
+    Ev((i128, bool, Option<i128>, bool), Box<F>),
+    Alw((i128, bool, Option<i128>, bool), Box<F>),
+    Until((i128, bool, Option<i128>, bool), Box<F>, Box<F>),
+}
+
+fn formula_strategy(nprops: usize, max_bound: i128) -> impl Strategy<Value = F> {
+    let leaf = prop_oneof![
+        6 => (0..nprops).prop_map(F::Atom),
+        1 => Just(F::True),
+        1 => Just(F::False),
+    ];
+    leaf.prop_recursive(4, 12, 2, move |inner| {
+        prop_oneof![
+            2 => inner.clone().prop_map(|a| F::Not(Box::new(a))),
+            2 => (inner.clone(), inner.clone()).prop_map(|(a, b)| F::And(Box::new(a), Box::new(b))),
+            2 => (inner.clone(), inner.clone()).prop_map(|(a, b)| F::Or(Box::new(a), Box::new(b))),
+            1 => (inner.clone(), inner.clone()).prop_map(|(a, b)| F::Imp(Box::new(a), Box::new(b))),
+            2 => (interval(max_bound), inner.clone()).prop_map(|(i, a)| F::Next(i, Box::new(a))),
+            3 => (interval(max_bound), inner.clone()).prop_map(|(i, a)| F::Ev(i, Box::new(a))),
+            3 => (interval(max_bound), inner.clone()).prop_map(|(i, a)| F::Alw(i, Box::new(a))),
+            3 => (interval(max_bound), inner.clone(), inner)
+                .prop_map(|(i, a, b)| F::Until(i, Box::new(a), Box::new(b))),
+        ]
+    })
+}
+
+/// Builds the formula, scaling every bound by `unit`.
+fn build(f: &F, unit: Q) -> Formula {
+    let ivl = |&(lo, lc, hi, hc): &(i128, bool, Option<i128>, bool)| -> Interval {
+        iv(q(lo) * unit, lc, hi.map(|h| q(h) * unit), hc)
+    };
+    match f {
+        F::Atom(k) => p(PROPS[*k]),
+        F::True => tt(),
+        F::False => ff(),
+        F::Not(a) => not(build(a, unit)),
+        F::And(a, b) => and(build(a, unit), build(b, unit)),
+        F::Or(a, b) => or(build(a, unit), build(b, unit)),
+        F::Imp(a, b) => imp(build(a, unit), build(b, unit)),
+        F::Next(i, a) => next(ivl(i), build(a, unit)),
+        F::Ev(i, a) => ev(ivl(i), build(a, unit)),
+        F::Alw(i, a) => alw(ivl(i), build(a, unit)),
+        F::Until(i, a, b) => until(ivl(i), build(a, unit), build(b, unit)),
+    }
+}
+
+/// Word shape: letters (bit masks), gaps in ticks (≥ 1), loop start (as a fraction), and the
+/// closing gap.
+type Shape = (Vec<(u8, u32)>, usize, u32);
+
+fn word_strategy(max_gap: u32, max_len: usize) -> impl Strategy<Value = Shape> {
+    (prop::collection::vec((0u8..8, 1..=max_gap), 1..=max_len), 0usize..100, 1..=max_gap)
+}
+
+fn make_word(shape: &Shape, nprops: usize, delta: Q) -> LassoWord {
+    let (pos, ls, close) = shape;
+    let n = pos.len();
+    let mut letters = Vec::new();
+    let mut times = Vec::new();
+    let mut t: i128 = 0;
+    for (i, (m, gap)) in pos.iter().enumerate() {
+        if i > 0 {
+            t += *gap as i128;
+        }
+        letters.push(
+            (0..nprops).filter(|k| m & (1 << k) != 0).map(|k| PROPS[k].to_string()).collect::<BTreeSet<_>>(),
+        );
+        times.push(q(t) * delta);
+    }
+    let loop_start = ls % n;
+    let span = times[n - 1] - times[loop_start];
+    let period = span + q(*close as i128) * delta;
+    LassoWord { letters, times, loop_start, period }
+}
+
+struct Counts {
+    formulas: usize,
+    cases: usize,
+    accepted: usize,
+    witnesses: usize,
+}
+
+fn check_one(f: &Formula, nprops: usize, step: Q, shapes: &[Shape], counts: &mut Counts) -> Result<(), TestCaseError> {
+    let alphabet = props(&PROPS[..nprops]);
+    let tba: Tba = lower(f, &alphabet, &step, &TbaLimits::default())
+        .map_err(|d| TestCaseError::fail(format!("lowering failed for {f}: {}", d.message)))?;
+    counts.formulas += 1;
+    let wit = witness(&tba);
+    if let Some(w) = &wit {
+        counts.witnesses += 1;
+        prop_assert!(w.is_well_formed(), "witness ill-formed for {f}: {w:?}");
+        prop_assert!(holds(f, w), "witness does not satisfy {f}: {w:?}");
+        prop_assert!(accepts(&tba, w), "witness not accepted for {f}: {w:?}");
+    }
+    for s in shapes {
+        let w = make_word(s, nprops, tba.delta);
+        let h = holds(f, &w);
+        let a = accepts(&tba, &w);
+        counts.cases += 1;
+        counts.accepted += a as usize;
+        prop_assert_eq!(a, h, "formula {} (delta {}) word {:?}", f, tba.delta, w);
+        if wit.is_none() {
+            prop_assert!(!h, "empty automaton but {f} holds on {w:?}");
+        }
+    }
+    Ok(())
+}
+
+fn run(cases: u32, max_bound: i128, max_gap: u32, words: usize, seed_name: &str) {
+    let mut config = Config::with_cases(cases);
+    config.failure_persistence = None;
+    let mut runner = TestRunner::new_with_rng(
+        config,
+        proptest::test_runner::TestRng::from_seed(
+            proptest::test_runner::RngAlgorithm::ChaCha,
+            &{
+                let mut s = [0u8; 32];
+                for (i, b) in seed_name.bytes().enumerate().take(32) {
+                    s[i] = b;
+                }
+                s
+            },
+        ),
+    );
+    let counts = std::cell::RefCell::new(Counts { formulas: 0, cases: 0, accepted: 0, witnesses: 0 });
+    let strat = (
+        2usize..=3,
+        formula_strategy(3, max_bound),
+        prop_oneof![Just((1i128, 1i128)), Just((1, 2)), Just((3, 2))],
+        1i128..=3,
+        prop::collection::vec(word_strategy(max_gap, 12), words),
+    );
+    let result = runner.run(&strat, |(nprops, fs, (un, ud), step_mult, shapes)| {
+        let unit = Q::new(un, ud);
+        // Atoms beyond the alphabet are folded onto it.
+        let fs = fold(&fs, nprops);
+        let f = build(&fs, unit);
+        check_one(&f, nprops, unit * q(step_mult), &shapes, &mut counts.borrow_mut())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    let counts = counts.into_inner();
+    eprintln!(
+        "{} formulas, {} cases, {} accepted, {} non-empty",
+        counts.formulas, counts.cases, counts.accepted, counts.witnesses
+    );
+    // The generators must exercise both answers.
+    assert!(counts.accepted > counts.cases / 20 && counts.accepted < counts.cases * 19 / 20);
+    assert!(counts.witnesses > counts.formulas / 10 && counts.witnesses < counts.formulas);
+}
+
+fn fold(f: &F, n: usize) -> F {
+    let r = |a: &F| Box::new(fold(a, n));
+    match f {
+        F::Atom(k) => F::Atom(k % n),
+        F::True => F::True,
+        F::False => F::False,
+        F::Not(a) => F::Not(r(a)),
+        F::And(a, b) => F::And(r(a), r(b)),
+        F::Or(a, b) => F::Or(r(a), r(b)),
+        F::Imp(a, b) => F::Imp(r(a), r(b)),
+        F::Next(i, a) => F::Next(*i, r(a)),
+        F::Ev(i, a) => F::Ev(*i, r(a)),
+        F::Alw(i, a) => F::Alw(*i, r(a)),
+        F::Until(i, a, b) => F::Until(*i, r(a), r(b)),
+    }
+}
+
+#[test]
+fn differential_small_bounds() {
+    run(1200, 3, 3, 10, "tba-differential-small");
+}
+
+#[test]
+#[ignore = "long: 10,000 formulas x 20 words with bounds up to 5"]
+fn differential_long() {
+    run(10_000, 5, 4, 20, "tba-differential-long");
+}
