@@ -119,16 +119,22 @@ struct Counts {
 
 fn check_one(f: &Formula, nprops: usize, step: Q, shapes: &[Shape], counts: &mut Counts) -> Result<(), TestCaseError> {
     let alphabet = props(&PROPS[..nprops]);
+    let tl = std::time::Instant::now();
     let tba: Tba = lower(f, &alphabet, &step, &TbaLimits::default())
         .map_err(|d| TestCaseError::fail(format!("lowering failed for {f}: {}", d.message)))?;
     counts.formulas += 1;
+    let t0 = std::time::Instant::now();
     let wit = witness(&tba);
+    if std::env::var("TBA_PROFILE").is_ok() {
+        eprintln!("{:?} {:?} loc {} clocks {} wit {:?} {f}", t0 - tl, t0.elapsed(), tba.locations.len(), tba.clocks.len(), wit.is_some());
+    }
     if let Some(w) = &wit {
         counts.witnesses += 1;
         prop_assert!(w.is_well_formed(), "witness ill-formed for {f}: {w:?}");
         prop_assert!(holds(f, w), "witness does not satisfy {f}: {w:?}");
         prop_assert!(accepts(&tba, w), "witness not accepted for {f}: {w:?}");
     }
+    let ta = std::time::Instant::now();
     for s in shapes {
         let w = make_word(s, nprops, tba.delta);
         let h = holds(f, &w);
@@ -139,6 +145,9 @@ fn check_one(f: &Formula, nprops: usize, step: Q, shapes: &[Shape], counts: &mut
         if wit.is_none() {
             prop_assert!(!h, "empty automaton but {f} holds on {w:?}");
         }
+    }
+    if std::env::var("TBA_PROFILE").is_ok() {
+        eprintln!("ACC {:?}", ta.elapsed());
     }
     Ok(())
 }

@@ -300,7 +300,8 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
                 ls
             });
             let mut tmp = Vec::new();
-            for d in 1..=tba.saturation {
+            let dmax = super::tba::useful_delays(&tba.cores[core as usize].active, &s.clocks, tba.saturation);
+            for d in 1..=dmax {
                 for &a in letters.iter() {
                     tmp.clear();
                     tba.step_ticks(s, d, a, &mut tmp);

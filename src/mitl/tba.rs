@@ -569,6 +569,52 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
     Ok(tba)
 }
 
+/// An edge before the location graph is final: target by (core, acceptance).
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Proto {
+    core: u32,
+    acc: u64,
+    pos: u64,
+    neg: u64,
+    guard: Vec<ClockGuard>,
+    resets: Vec<u16>,
+    keep: Vec<u16>,
+}
+
+fn mk_core(root: bool, obligations: Vec<(Id, Option<u16>)>, ir: &Ir) -> Core {
+    let mut invariant = Vec::new();
+    let mut active = Vec::new();
+    for &(id, c) in &obligations {
+        if let Some(c) = c {
+            active.push(c);
+            if let Node::Until(t, ..) | Node::Next(t, _) = ir.node(id) {
+                if let Some(h) = t.hi {
+                    invariant.push((c, h));
+                }
+            }
+        }
+    }
+    active.sort();
+    invariant.sort();
+    Core { root, obligations, invariant, active, edges: Vec::new() }
+}
+
+/// The delays (in ticks) worth trying from a valuation: `1..=d` where at `d` every active
+/// clock is saturated (larger delays give the same valuation).
+pub(crate) fn useful_delays(active: &[u16], v: &[u32], saturation: u32) -> u32 {
+    active
+        .iter()
+        .map(|&c| saturation.saturating_sub(v[c as usize]))
+        .max()
+        .unwrap_or(1)
+        .max(1)
+}
+
+/// Builds the locations and edges that some run on a δ-word can use: the reachable run
+/// states (location, saturated valuation) are explored with every delay; the cores (sets of
+/// pending obligations) are expanded into candidate edges on first use; an edge is kept iff
+/// it is enabled in some reachable state. Dropping never-enabled edges (and so unreachable
+/// locations) does not change the set of runs.
 fn build_graph(
     tba: &mut Tba,
     acc_index: &[Option<u8>],
@@ -576,125 +622,195 @@ fn build_graph(
     limits: &TbaLimits,
 ) -> Result<(), Diagnostic> {
     let max_loc = limits.max_locations.max(1) as usize;
+    let max_states = (limits.max_locations.max(1) as usize).saturating_mul(64);
     let max_edges = EDGES_PER_LOCATION.saturating_mul(limits.max_locations.max(1) as u64);
-    let full: u64 = if tba.acceptance.len() >= 64 {
-        u64::MAX
-    } else {
-        (1u64 << tba.acceptance.len()) - 1
-    };
+    let full = tba.full_acceptance();
+    let nclocks = tba.clocks.len();
+    let sat = tba.saturation;
+
     let mut core_ids: HashMap<(bool, Vec<(Id, Option<u16>)>), u32> = HashMap::new();
+    let mut cores: Vec<Core> = vec![mk_core(true, Vec::new(), &tba.ir)];
+    core_ids.insert((true, Vec::new()), 0);
+    let mut protos: Vec<Option<Vec<Proto>>> = vec![None];
+    let mut used: Vec<Vec<bool>> = vec![Vec::new()];
     let mut loc_ids: HashMap<(u32, u64), u32> = HashMap::new();
-    let mut cores: Vec<Core> = Vec::new();
-    let mut locations: Vec<Location> = Vec::new();
+    let mut locations: Vec<Location> = vec![Location { core: 0, acc: 0 }];
+    loc_ids.insert((0, 0), 0);
     let mut edge_total: u64 = 0;
 
-    let mk_core = |root: bool, obligations: Vec<(Id, Option<u16>)>, ir: &Ir| -> Core {
-        let mut invariant = Vec::new();
-        let mut active = Vec::new();
-        for &(id, c) in &obligations {
-            if let Some(c) = c {
-                active.push(c);
-                if let Node::Until(t, ..) | Node::Next(t, _) = ir.node(id) {
-                    if let Some(h) = t.hi {
-                        invariant.push((c, h));
-                    }
-                }
-            }
-        }
-        active.sort();
-        invariant.sort();
-        Core { root, obligations, invariant, active, edges: Vec::new() }
-    };
-
-    cores.push(mk_core(true, Vec::new(), &tba.ir));
-    core_ids.insert((true, Vec::new()), 0);
-    locations.push(Location { core: 0, acc: 0 });
-    loc_ids.insert((0, 0), 0);
-
-    let mut next_core = 0usize;
     let mut exp = Expander {
         ir: &tba.ir,
         copies: &tba.copies,
         acc_index,
         budget: max_edges.saturating_mul(4).max(1 << 16),
     };
-    while next_core < cores.len() {
-        let ci = next_core;
-        next_core += 1;
-        let mut stack = Vec::new();
-        for &(id, c) in cores[ci].obligations.iter().rev() {
-            stack.push(Req::Pending(id, c));
+    let budget0 = exp.budget;
+
+    let zero: Box<[u32]> = vec![0u32; nclocks].into_boxed_slice();
+    let mut seen: std::collections::HashSet<(u32, Box<[u32]>)> = std::collections::HashSet::new();
+    let mut queue: std::collections::VecDeque<(u32, Box<[u32]>)> = std::collections::VecDeque::new();
+    seen.insert((0, zero.clone()));
+    queue.push_back((0, zero));
+
+    while let Some((loc, val)) = queue.pop_front() {
+        let ci = locations[loc as usize].core as usize;
+        if protos[ci].is_none() {
+            let mut stack = Vec::new();
+            for &(id, c) in cores[ci].obligations.iter().rev() {
+                stack.push(Req::Pending(id, c));
+            }
+            if cores[ci].root {
+                stack.push(Req::Now(tba.ir.root));
+            }
+            let mut partials = Vec::new();
+            if exp.expand(Partial::default(), stack, &mut partials).is_err() {
+                return Err(limit_diag(
+                    f,
+                    "too many edge combinations".into(),
+                    format!("expansion stopped after {budget0} steps ({} locations so far)", locations.len()),
+                ));
+            }
+            let mut set = BTreeSet::new();
+            for p in partials {
+                let Some((obls, resets)) = exp.target(&p) else {
+                    continue;
+                };
+                let key = (false, obls);
+                let core = match core_ids.get(&key) {
+                    Some(&c) => c,
+                    None => {
+                        let c = cores.len() as u32;
+                        cores.push(mk_core(false, key.1.clone(), &tba.ir));
+                        protos.push(None);
+                        used.push(Vec::new());
+                        core_ids.insert(key, c);
+                        c
+                    }
+                };
+                // Drop atoms implied by every pending age being ≥ 1 tick.
+                let mut guard: Vec<ClockGuard> =
+                    p.guard.iter().filter(|g| g.lo > 1 || g.hi.is_some()).cloned().collect();
+                guard.sort();
+                let keep = cores[core as usize].active.iter().copied().filter(|c| !resets.contains(c)).collect();
+                set.insert(Proto { core, acc: !p.postponed & full, pos: p.pos, neg: p.neg, guard, resets, keep });
+            }
+            edge_total += set.len() as u64;
+            if edge_total > max_edges {
+                return Err(limit_diag(
+                    f,
+                    format!("more than {max_edges} candidate edges"),
+                    format!("{} locations so far", locations.len()),
+                ));
+            }
+            used[ci] = vec![false; set.len()];
+            protos[ci] = Some(set.into_iter().collect());
         }
-        if cores[ci].root {
-            stack.push(Req::Now(tba.ir.root));
-        }
-        let mut partials = Vec::new();
-        if exp.expand(Partial::default(), stack, &mut partials).is_err() {
-            return Err(limit_diag(
-                f,
-                "too many edge combinations".into(),
-                format!("expansion stopped after {} steps ({} locations so far)", max_edges.saturating_mul(4).max(1 << 16), locations.len()),
-            ));
-        }
-        let mut edges = BTreeSet::new();
-        for p in partials {
-            let Some((obls, resets)) = exp.target(&p) else {
-                continue;
-            };
-            let key = (false, obls);
-            let core = match core_ids.get(&key) {
-                Some(&c) => c,
-                None => {
-                    let c = cores.len() as u32;
-                    cores.push(mk_core(false, key.1.clone(), &tba.ir));
-                    core_ids.insert(key, c);
-                    c
+        let Some(ps) = protos[ci].as_ref() else {
+            continue;
+        };
+        let core = &cores[ci];
+        let dmax = if loc == 0 { 0 } else { useful_delays(&core.active, &val, sat) };
+        let dmin = if loc == 0 { 0 } else { 1 };
+        for d in dmin..=dmax {
+            let mut v = val.clone();
+            for &c in &core.active {
+                let x = &mut v[c as usize];
+                *x = x.saturating_add(d).min(sat);
+            }
+            if core.invariant.iter().any(|&(c, h)| v[c as usize] > h) {
+                break; // larger delays violate it too
+            }
+            'edges: for (k, e) in ps.iter().enumerate() {
+                for g in &e.guard {
+                    let x = v[g.clock as usize];
+                    if x < g.lo || g.hi.is_some_and(|h| x > h) {
+                        continue 'edges;
+                    }
                 }
-            };
-            let acc = !p.postponed & full;
-            let loc = match loc_ids.get(&(core, acc)) {
-                Some(&l) => l,
-                None => {
-                    if locations.len() >= max_loc {
+                used[ci][k] = true;
+                let tloc = match loc_ids.get(&(e.core, e.acc)) {
+                    Some(&l) => l,
+                    None => {
+                        if locations.len() >= max_loc {
+                            return Err(limit_diag(
+                                f,
+                                format!("more than {max_loc} locations"),
+                                format!("{} clocks, δ = {}", nclocks, rational::display(&tba.delta)),
+                            ));
+                        }
+                        let l = locations.len() as u32;
+                        locations.push(Location { core: e.core, acc: e.acc });
+                        loc_ids.insert((e.core, e.acc), l);
+                        l
+                    }
+                };
+                let mut w = vec![0u32; nclocks].into_boxed_slice();
+                for &c in &e.keep {
+                    w[c as usize] = v[c as usize];
+                }
+                let st = (tloc, w);
+                if !seen.contains(&st) {
+                    if seen.len() >= max_states {
                         return Err(limit_diag(
                             f,
-                            format!("more than {max_loc} locations"),
-                            format!("{} clocks, δ = {}", tba.clocks.len(), rational::display(&tba.delta)),
+                            format!("more than {max_states} run states (location and clock values)"),
+                            format!("{} locations, {} clocks", locations.len(), nclocks),
                         ));
                     }
-                    let l = locations.len() as u32;
-                    locations.push(Location { core, acc });
-                    loc_ids.insert((core, acc), l);
-                    l
+                    seen.insert(st.clone());
+                    queue.push_back(st);
                 }
-            };
-            // Drop atoms implied by every pending age being ≥ 1 tick.
-            let mut guard: Vec<ClockGuard> = p
-                .guard
-                .iter()
-                .filter(|g| g.lo > 1 || g.hi.is_some())
-                .cloned()
-                .collect();
-            guard.sort();
-            let target_active = &cores[core as usize].active;
-            let keep = target_active
-                .iter()
-                .copied()
-                .filter(|c| !resets.contains(c))
-                .collect();
-            edges.insert(Edge { target: loc, pos: p.pos, neg: p.neg, guard, resets, keep });
+            }
         }
-        edge_total += edges.len() as u64;
-        if edge_total > max_edges {
-            return Err(limit_diag(
-                f,
-                format!("more than {max_edges} edges"),
-                format!("{} locations so far", locations.len()),
-            ));
-        }
-        cores[ci].edges = edges.into_iter().collect();
     }
-    tba.cores = cores;
+
+    // Compact: reached cores in order of first use, used edges only.
+    let mut core_map: HashMap<u32, u32> = HashMap::new();
+    let mut final_cores: Vec<Core> = Vec::new();
+    for loc in &mut locations {
+        let nc = match core_map.get(&loc.core) {
+            Some(&c) => c,
+            None => {
+                let c = final_cores.len() as u32;
+                let old = &cores[loc.core as usize];
+                final_cores.push(Core {
+                    root: old.root,
+                    obligations: old.obligations.clone(),
+                    invariant: old.invariant.clone(),
+                    active: old.active.clone(),
+                    edges: Vec::new(),
+                });
+                core_map.insert(loc.core, c);
+                c
+            }
+        };
+        loc.core = nc;
+    }
+    for (&old, &new) in &core_map {
+        let Some(ps) = protos[old as usize].as_ref() else {
+            continue;
+        };
+        let mut edges: Vec<Edge> = Vec::new();
+        for (k, e) in ps.iter().enumerate() {
+            if !used[old as usize][k] {
+                continue;
+            }
+            let Some(&target) = loc_ids.get(&(e.core, e.acc)) else {
+                continue;
+            };
+            edges.push(Edge {
+                target,
+                pos: e.pos,
+                neg: e.neg,
+                guard: e.guard.clone(),
+                resets: e.resets.clone(),
+                keep: e.keep.clone(),
+            });
+        }
+        edges.sort();
+        final_cores[new as usize].edges = edges;
+    }
+    tba.cores = final_cores;
     tba.locations = locations;
     Ok(())
 }
