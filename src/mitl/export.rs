@@ -74,10 +74,7 @@ fn obligations_text(tba: &Tba, loc: u32) -> String {
         parts.push(format!("task {}", tba.ir.show(tba.ir.root)));
     }
     for (id, c) in &core.obligations {
-        match c {
-            Some(c) => parts.push(format!("{} @{}", tba.ir.show(*id), clock_name(*c))),
-            None => parts.push(tba.ir.show(*id)),
-        }
+        parts.push(tba.entry_text(*id, *c));
     }
     format!("{{{}}}", parts.join(", "))
 }
@@ -229,6 +226,8 @@ struct JLoc {
     initial: bool,
     invariant: Vec<JAtom>,
     obligations: Vec<JObl>,
+    /// Informative only (e.g. which clock holds the younger of two copies).
+    notes: Vec<String>,
     accepting: Vec<usize>,
 }
 
@@ -283,10 +282,15 @@ pub fn json(tba: &Tba) -> String {
     for (l, loc) in tba.locations.iter().enumerate() {
         let core = &tba.cores[loc.core as usize];
         let mut obligations = Vec::new();
+        let mut marks = Vec::new();
         if core.root {
             obligations.push(JObl { formula: tba.ir.show(tba.ir.root), clock: None });
         }
         for (id, c) in &core.obligations {
+            if tba.is_marker(*id, *c) {
+                marks.push(tba.entry_text(*id, *c));
+                continue;
+            }
             obligations.push(JObl { formula: tba.ir.show(*id), clock: c.map(clock_name) });
         }
         locations.push(JLoc {
@@ -299,6 +303,7 @@ pub fn json(tba: &Tba) -> String {
                 .map(|(c, h)| JAtom { clock: clock_name(*c), op: "<=", ticks: *h, value: value(tba, *h) })
                 .collect(),
             obligations,
+            notes: marks,
             accepting: acc_list(tba, l as u32),
         });
         for e in &core.edges {

@@ -26,11 +26,15 @@
 //!   the younger ones); `R` with lower bound 0 keeps the youngest, `R` with no upper bound the
 //!   oldest (same argument, dual);
 //! - `a U_[l,∞) b` with `l > 0` is split in two phases: while a copy's age is below `l` it
-//!   only needs `a` (every copy is kept: distinct ages below `l`, so `l/δ` clocks); at the
-//!   first position where its age is ≥ `l` it turns into the clockless `a U_[0,∞) b`, whose
-//!   copies are all equivalent and merge. (Keeping only the youngest copy instead would be
-//!   sound but not complete with Büchi acceptance: under `G F_[2,∞) p` with events every tick,
-//!   the youngest copy is always 1 tick old.)
+//!   only needs `a`; at the first position where its age is ≥ `l` it turns into the clockless
+//!   `a U_[0,∞) b`, whose copies are all equivalent and merge. In phase 1 a younger copy
+//!   implies an older one, so two clocks suffice: a new copy takes a free clock or replaces
+//!   the younger pending copy (the core records which clock holds it); the older one keeps
+//!   ageing and converts within `l`, then the other becomes the older. (Replacing either copy
+//!   nondeterministically would be unsound: a run could always drop the older copy and never
+//!   convert any.)
+//!   (Keeping only the youngest copy would be sound but not complete with Büchi acceptance:
+//!   under `G F_[2,∞) p` with events every tick the youngest copy is always 1 tick old.)
 //! - two-sided intervals `[a, b]` with `a > 0` keep every copy; carried copies have distinct
 //!   ages in `[0, b)`, so `b/δ` clocks suffice (a new copy takes the lowest free one).
 //!
@@ -80,6 +84,9 @@ pub enum Copies {
     Single { clock: u16, youngest: bool },
     /// Every copy, on clocks `base .. base + count`.
     Multi { base: u16, count: u16 },
+    /// At most two copies, on clocks `base` and `base + 1` (phase 1 of `U_[l,∞)`); when both
+    /// are busy the core holds the marker `(id, None)` iff the copy on `base + 1` is younger.
+    Pair { base: u16 },
 }
 
 /// A clock: copy `copy` of the obligation `obligation` (an IR node).
@@ -353,12 +360,14 @@ impl Expander<'_> {
 
     /// The target core of a finished partial edge: obligations with clocks, and resets.
     /// `None` when the copies do not fit (semantically impossible, see `Copies::Multi`).
-    fn target(&self, p: &Partial) -> Option<(Vec<(Id, Option<u16>)>, Vec<u16>)> {
+    /// The target cores of a finished partial edge: obligations with clocks, and resets.
+    /// `young_hi`: the `Copies::Pair` obligations whose marker is set in the source core. None
+    /// when the copies do not fit (semantically impossible, see `Copies::Multi`).
+    fn targets(&self, p: &Partial, young_hi: &[Id]) -> Vec<(Vec<(Id, Option<u16>)>, Vec<u16>)> {
         let mut carried = p.carried.clone();
         carried.sort();
         carried.dedup();
-        let mut obls = Vec::new();
-        let mut resets = Vec::new();
+        let mut alts: Vec<(Vec<(Id, Option<u16>)>, Vec<u16>)> = vec![(Vec::new(), Vec::new())];
         let mut i = 0;
         while i < carried.len() {
             let id = carried[i].0;
@@ -376,30 +385,70 @@ impl Expander<'_> {
                 })
                 .collect();
             let has_old = group.iter().any(|(_, s)| matches!(s, Src::Old(_)));
+            // Choices for this obligation: (kept (id, clock) list, resets).
+            let mut choices: Vec<(Vec<(Id, Option<u16>)>, Vec<u16>)> = Vec::new();
             match self.copies[id as usize] {
-                Some(Copies::Clockless) | None => obls.push((id, None)),
+                Some(Copies::Clockless) | None => choices.push((vec![(id, None)], vec![])),
                 Some(Copies::Single { clock, youngest }) => {
-                    obls.push((id, Some(clock)));
-                    if has_new && (youngest || !has_old) {
-                        resets.push(clock);
-                    }
+                    let reset = has_new && (youngest || !has_old);
+                    choices.push((vec![(id, Some(clock))], if reset { vec![clock] } else { vec![] }));
                 }
                 Some(Copies::Multi { base, count }) => {
-                    for &c in &olds {
-                        obls.push((id, Some(c)));
-                    }
+                    let mut kept: Vec<(Id, Option<u16>)> = olds.iter().map(|&c| (id, Some(c))).collect();
+                    let mut resets = Vec::new();
                     if has_new {
-                        let free = (base..base + count).find(|c| !olds.contains(c))?;
-                        obls.push((id, Some(free)));
+                        let Some(free) = (base..base + count).find(|c| !olds.contains(c)) else {
+                            return Vec::new();
+                        };
+                        kept.push((id, Some(free)));
                         resets.push(free);
                     }
+                    choices.push((kept, resets));
+                }
+                Some(Copies::Pair { base }) => {
+                    // Both slots busy: the core has the marker `(id, None)` iff the copy on
+                    // `base + 1` is the younger one. A new copy replaces the younger copy (it
+                    // implies it), so the older one keeps ageing and converts within `l`.
+                    let hi = base + 1;
+                    let younger_was_hi = young_hi.contains(&id);
+                    let (kept, resets, marker): (Vec<u16>, Vec<u16>, bool) = match (olds.len(), has_new) {
+                        (2, false) => (vec![base, hi], vec![], younger_was_hi),
+                        (2, true) => {
+                            let y = if younger_was_hi { hi } else { base };
+                            (vec![base, hi], vec![y], younger_was_hi)
+                        }
+                        (1, true) => {
+                            let free = if olds[0] == base { hi } else { base };
+                            (vec![base, hi], vec![free], free == hi)
+                        }
+                        (_, true) => (vec![base], vec![base], false),
+                        (_, false) => (olds.clone(), vec![], false),
+                    };
+                    let mut entries: Vec<(Id, Option<u16>)> = kept.iter().map(|&c| (id, Some(c))).collect();
+                    if marker {
+                        entries.push((id, None));
+                    }
+                    choices.push((entries, resets));
                 }
             }
+            let mut next = Vec::with_capacity(alts.len() * choices.len());
+            for (o, r) in &alts {
+                for (co, cr) in &choices {
+                    let mut o2 = o.clone();
+                    o2.extend(co.iter().copied());
+                    let mut r2 = r.clone();
+                    r2.extend(cr.iter().copied());
+                    next.push((o2, r2));
+                }
+            }
+            alts = next;
             i = j;
         }
-        obls.sort();
-        resets.sort();
-        Some((obls, resets))
+        for (o, r) in &mut alts {
+            o.sort();
+            r.sort();
+        }
+        alts
     }
 }
 
@@ -517,10 +566,11 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
             Copies::Single { clock: base as u16, youngest: !is_until }
         } else if t.hi.is_none() && !is_until {
             Copies::Single { clock: base as u16, youngest: false }
+        } else if is_until && t.hi.is_none() {
+            Copies::Pair { base: base as u16 }
         } else {
-            // Two-sided: carried ages are distinct and below sup I. Until with no upper
-            // bound: carried phase-1 ages are distinct and below the lower bound.
-            let count = if is_until && t.hi.is_none() { t.lo } else { t.hi_raw.unwrap_or(1) } as usize;
+            // Two-sided: carried ages are distinct and below sup I.
+            let count = t.hi_raw.unwrap_or(1) as usize;
             if base + count > MAX_CLOCKS {
                 return Err(Diagnostic::error(
                     "E0403",
@@ -539,6 +589,7 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
             Copies::Clockless => 0,
             Copies::Single { .. } => 1,
             Copies::Multi { count, .. } => count as usize,
+            Copies::Pair { .. } => 2,
         };
         if base + count > MAX_CLOCKS {
             return Err(Diagnostic::error(
@@ -656,7 +707,12 @@ fn build_graph(
         let ci = locations[loc as usize].core as usize;
         if protos[ci].is_none() {
             let mut stack = Vec::new();
+            let mut young_hi = Vec::new();
             for &(id, c) in cores[ci].obligations.iter().rev() {
+                if c.is_none() && matches!(tba.copies[id as usize], Some(Copies::Pair { .. })) {
+                    young_hi.push(id); // order marker, not an obligation
+                    continue;
+                }
                 stack.push(Req::Pending(id, c));
             }
             if cores[ci].root {
@@ -672,9 +728,7 @@ fn build_graph(
             }
             let mut set = BTreeSet::new();
             for p in partials {
-                let Some((obls, resets)) = exp.target(&p) else {
-                    continue;
-                };
+              for (obls, resets) in exp.targets(&p, &young_hi) {
                 let key = (false, obls);
                 let core = match core_ids.get(&key) {
                     Some(&c) => c,
@@ -693,6 +747,7 @@ fn build_graph(
                 guard.sort();
                 let keep = cores[core as usize].active.iter().copied().filter(|c| !resets.contains(c)).collect();
                 set.insert(Proto { core, acc: !p.postponed & full, pos: p.pos, neg: p.neg, guard, resets, keep });
+              }
             }
             edge_total += set.len() as u64;
             if edge_total > max_edges {
@@ -816,6 +871,22 @@ fn build_graph(
 }
 
 impl Tba {
+    /// Whether a core entry is the order marker of a `Copies::Pair` obligation.
+    pub fn is_marker(&self, id: Id, clock: Option<u16>) -> bool {
+        clock.is_none() && matches!(self.copies.get(id as usize), Some(Some(Copies::Pair { .. })))
+    }
+
+    /// Text of a core entry: `formula @clock`, or the order marker.
+    pub fn entry_text(&self, id: Id, clock: Option<u16>) -> String {
+        match (clock, self.copies.get(id as usize)) {
+            (None, Some(Some(Copies::Pair { base }))) => {
+                format!("(younger copy of {} on c{})", self.ir.show(id), base + 1)
+            }
+            (Some(c), _) => format!("{} @c{c}", self.ir.show(id)),
+            (None, _) => self.ir.show(id),
+        }
+    }
+
     pub fn core_of(&self, loc: u32) -> &Core {
         &self.cores[self.locations[loc as usize].core as usize]
     }
