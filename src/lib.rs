@@ -21,4 +21,5 @@ pub mod emit;
 pub mod mitl;
 pub mod rocp;
 pub mod search;
+pub mod synth;
 pub mod validate;
