@@ -212,3 +212,19 @@ fn huge_exact_values_fall_back_to_reals_without_panicking() {
     let t = BASE.replace("step = 3", "step = 2^70 * 2^70 / 2^139");
     assert!(codes(&t).contains(&"E0305"));
 }
+
+#[test]
+fn same_input_same_output() {
+    for src in [
+        include_str!("../../specs/paper_example.mitlsys"),
+        include_str!("../../specs/ball_delivery.mitlsys"),
+        include_str!("../../tests/ui/E0118_coupling_not_a_neighbour.mitlsys"),
+    ] {
+        let (a, b) = (check(src), check(src));
+        assert_eq!(a.diagnostics, b.diagnostics);
+        assert_eq!(
+            a.model.as_ref().map(Summary::of),
+            b.model.as_ref().map(Summary::of)
+        );
+    }
+}
