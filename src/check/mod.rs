@@ -94,7 +94,7 @@ pub fn lower_standalone_formula(f: &ast::Formula) -> Result<Formula, Vec<Diagnos
     with_stack(|| lower_standalone_here(f))
 }
 
-fn lower_standalone_here(f: &ast::Formula) -> Result<Formula, Vec<Diagnostic>> {
+pub(crate) fn lower_standalone_here(f: &ast::Formula) -> Result<Formula, Vec<Diagnostic>> {
     let file = File::default();
     let mut cx = Checker::new(&file, true);
     let out = cx.formula(f, &formula::Props::Any);

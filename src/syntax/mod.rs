@@ -146,7 +146,7 @@ fn recover_block(
 pub fn parse_formula(src: &str) -> Result<Formula, Vec<Diagnostic>> {
     crate::check::with_stack(|| {
         let f = parse_formula_ast(src)?;
-        crate::check::lower_standalone_formula(&f)
+        crate::check::lower_standalone_here(&f)
     })
 }
 
