@@ -24,11 +24,16 @@ fn cluster(c: Hex) -> Vec<Hex> {
 /// F[7.5,22] green, F[0,19] grey), on `[-s, s]²` with the regions scaled by `s / 10`.
 fn paper_like(s: f64, coupled: bool) -> Case {
     let k = s / 10.0;
-    let sc = |q: i32, r: i32| Hex::new((q as f64 * k).round() as i32, (r as f64 * k).round() as i32);
+    let sc =
+        |q: i32, r: i32| Hex::new((q as f64 * k).round() as i32, (r as f64 * k).round() as i32);
     let wk = |x: i128| -> Q { q(x) * Q::from_integer((k.round() as i128).max(1)) };
     let tasks = vec![
         TestTask::Eventually(Eventually::new("red", wk(15), Some(wk(27)))),
-        TestTask::Eventually(Eventually::new("green", ratio(15, 2).unwrap() * wk(1), Some(wk(22)))),
+        TestTask::Eventually(Eventually::new(
+            "green",
+            ratio(15, 2).unwrap() * wk(1),
+            Some(wk(22)),
+        )),
         TestTask::Eventually(Eventually::new("grey", q(0), Some(wk(19)))),
     ];
     let nb = |i: usize| -> Vec<usize> {
@@ -53,7 +58,12 @@ fn paper_like(s: f64, coupled: bool) -> Case {
             .task(tasks[2].formula()),
     ];
     Case {
-        name: format!("paper-like {}x{}{}", 2.0 * s, 2.0 * s, if coupled { "" } else { " uncoupled" }),
+        name: format!(
+            "paper-like {}x{}{}",
+            2.0 * s,
+            2.0 * s,
+            if coupled { "" } else { " uncoupled" }
+        ),
         model: model([-s, s], [-s, s], 1.0, q(3), agents),
         tasks,
     }
@@ -112,7 +122,9 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|");
     for c in cases {
-        let oracle = GeometricOracle { grid: &c.model.grid };
+        let oracle = GeometricOracle {
+            grid: &c.model.grid,
+        };
         let mut abs = Abstraction::new(&oracle, &c.model.grid);
         let refs: Vec<Option<&TestTask>> = c.tasks.iter().map(Some).collect();
         let t0 = Instant::now();
@@ -134,9 +146,11 @@ fn main() {
             SearchOutcome::NoPlan { explored, .. } => {
                 ("no plan".into(), "-".into(), explored.to_string())
             }
-            SearchOutcome::LimitReached { which, explored } => {
-                (format!("limit ({which:?})"), "-".into(), explored.to_string())
-            }
+            SearchOutcome::LimitReached { which, explored } => (
+                format!("limit ({which:?})"),
+                "-".into(),
+                explored.to_string(),
+            ),
         };
         println!(
             "| {} | {} | {} | {} | {} | {} | {:.3} s |",

@@ -66,7 +66,10 @@ fn plan_of(o: SearchOutcome) -> Plan {
 #[test]
 fn same_plan_whatever_the_thread_count() {
     let (m, tasks) = three((6, 12));
-    let oracle = ProximityOracle { grid: &m.grid, k: 4 };
+    let oracle = ProximityOracle {
+        grid: &m.grid,
+        k: 4,
+    };
     let mut outs = Vec::new();
     for threads in [1, 3] {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -254,7 +257,10 @@ fn plan_words_are_timed_at_multiples_of_t() {
         .filter(|&k| w.letters[k].contains("red"))
         .map(|k| w.times[k])
         .collect();
-    assert!(red_at.iter().any(|t| *t >= q(6) && *t <= q(12)), "{red_at:?}");
+    assert!(
+        red_at.iter().any(|t| *t >= q(6) && *t <= q(12)),
+        "{red_at:?}"
+    );
 }
 
 #[test]
@@ -274,7 +280,10 @@ fn every_search_code_has_its_documentation() {
     }
     assert!(codes.len() >= 6, "{codes:?}");
     for c in &codes {
-        assert!(c.as_str() >= "E0600" && c.as_str() <= "E0649", "{c} outside the range");
+        assert!(
+            c.as_str() >= "E0600" && c.as_str() <= "E0649",
+            "{c} outside the range"
+        );
         let doc = std::fs::read_to_string(format!("docs/errors/{c}.md"))
             .unwrap_or_else(|_| panic!("docs/errors/{c}.md missing"));
         assert!(doc.starts_with(&format!("# {c}: ")), "{c}: bad first line");

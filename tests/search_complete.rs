@@ -3,6 +3,8 @@
 //! an independent, exhaustive brute-force search over the same abstraction, and every plan
 //! passes the independent re-check.
 
+#![allow(clippy::needless_range_loop, clippy::vec_init_then_push)]
+
 use mitlc::abstraction::{Abstraction, GeometricOracle, TransitionKey, TransitionOracle};
 use mitlc::geometry::{Dir, Hex};
 use mitlc::mitl::TimedAutomaton;
@@ -258,8 +260,8 @@ fn brute(
                     found = Some(d + 1);
                     break 'bfs;
                 }
-                if !seen.contains_key(&(w, m2)) {
-                    seen.insert((w, m2), d + 1);
+                if let std::collections::hash_map::Entry::Vacant(e) = seen.entry((w, m2)) {
+                    e.insert(d + 1);
                     q.push_back((w, m2));
                 }
             }
@@ -317,7 +319,11 @@ fn check(inst: &Instance) -> String {
     let all_found = expect.values().all(|r| r.is_some());
     match &out {
         SearchOutcome::Plan(plan) => {
-            assert!(all_found, "{}: search found a plan, brute force none: {expect:?}", inst.name);
+            assert!(
+                all_found,
+                "{}: search found a plan, brute force none: {expect:?}",
+                inst.name
+            );
             for cp in &plan.components {
                 assert_eq!(
                     expect[&cp.agents],
@@ -434,9 +440,15 @@ fn handmade_instances_match_brute_force() {
         3.5,
         q(1),
         vec![
-            AgentSpec::new("a", h(0, 0)).prop("p", &[h(2, -1)]).neighbours(&[1]),
-            AgentSpec::new("b", h(-1, 0)).prop("p", &[h(-2, 2)]).neighbours(&[0, 2]),
-            AgentSpec::new("c", h(0, -1)).prop("p", &[h(0, 1)]).neighbours(&[1]),
+            AgentSpec::new("a", h(0, 0))
+                .prop("p", &[h(2, -1)])
+                .neighbours(&[1]),
+            AgentSpec::new("b", h(-1, 0))
+                .prop("p", &[h(-2, 2)])
+                .neighbours(&[0, 2]),
+            AgentSpec::new("c", h(0, -1))
+                .prop("p", &[h(0, 1)])
+                .neighbours(&[1]),
         ],
         vec![ev("p", 2, Some(5)), ev("p", 0, None), ev("p", 1, Some(6))],
         Some(2),
@@ -448,8 +460,12 @@ fn handmade_instances_match_brute_force() {
         3.5,
         q(1),
         vec![
-            AgentSpec::new("a", h(0, 0)).prop("p", &[h(2, -1)]).neighbours(&[1]),
-            AgentSpec::new("b", h(-1, 0)).prop("p", &[h(-2, 1)]).neighbours(&[0]),
+            AgentSpec::new("a", h(0, 0))
+                .prop("p", &[h(2, -1)])
+                .neighbours(&[1]),
+            AgentSpec::new("b", h(-1, 0))
+                .prop("p", &[h(-2, 1)])
+                .neighbours(&[0]),
         ],
         vec![ev("p", 0, Some(4)), ev("p", 0, Some(4))],
         Some(1),
@@ -476,9 +492,7 @@ fn handmade_instances_match_brute_force() {
         1.0,
         3.5,
         q(1),
-        vec![
-            AgentSpec::new("a", h(0, 0)).prop("p", &[h(0, 0)]),
-        ],
+        vec![AgentSpec::new("a", h(0, 0)).prop("p", &[h(0, 0)])],
         vec![Some(TestTask::Recurrence(Recurrence::new("p", "p")))],
         None,
     );
@@ -500,7 +514,10 @@ fn handmade_instances_match_brute_force() {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         self.0 >> 33
     }
     fn below(&mut self, n: u64) -> u64 {
@@ -529,25 +546,47 @@ fn random_instances_match_brute_force() {
                 .prop("p", &p)
                 .prop("q", &qq);
             if coupled {
-                let nb: Vec<usize> = (0..n_agents).filter(|&j| j != i && (j + 1 == i || i + 1 == j || rng.below(2) == 0)).collect();
+                let nb: Vec<usize> = (0..n_agents)
+                    .filter(|&j| j != i && (j + 1 == i || i + 1 == j || rng.below(2) == 0))
+                    .collect();
                 a = a.neighbours(&nb);
             }
             agents.push(a);
             let t = match rng.below(5) {
                 0 => {
                     let lo = rng.below(4) as i128;
-                    let hi = if rng.below(3) == 0 { None } else { Some(lo + 1 + rng.below(4) as i128) };
+                    let hi = if rng.below(3) == 0 {
+                        None
+                    } else {
+                        Some(lo + 1 + rng.below(4) as i128)
+                    };
                     ev("p", lo, hi)
                 }
                 1 => Some(TestTask::Never(Never::new("p"))),
-                2 => Some(TestTask::Until(Until::new("q", "p", q(1 + rng.below(5) as i128)))),
+                2 => Some(TestTask::Until(Until::new(
+                    "q",
+                    "p",
+                    q(1 + rng.below(5) as i128),
+                ))),
                 3 => Some(TestTask::Recurrence(Recurrence::new("p", "q"))),
                 _ => None,
             };
             tasks.push(t);
         }
-        let coupling = if coupled { Some(1 + rng.below(3) as u32) } else { None };
-        let inst = task_model(&format!("case{case}"), 1.0, half, q(1), agents, tasks, coupling);
+        let coupling = if coupled {
+            Some(1 + rng.below(3) as u32)
+        } else {
+            None
+        };
+        let inst = task_model(
+            &format!("case{case}"),
+            1.0,
+            half,
+            q(1),
+            agents,
+            tasks,
+            coupling,
+        );
         let r = check(&inst);
         if r.contains("no plan") {
             none += 1;

@@ -51,7 +51,14 @@ fn text_snapshot() {
 #[test]
 fn coupled_text_snapshot() {
     let (m, tasks) = instance();
-    let p = plan(&m, &tasks, &ProximityOracle { grid: &m.grid, k: 4 });
+    let p = plan(
+        &m,
+        &tasks,
+        &ProximityOracle {
+            grid: &m.grid,
+            k: 4,
+        },
+    );
     insta::assert_snapshot!(emit::text(&m, &p));
 }
 

@@ -379,7 +379,13 @@ mod tests {
         assert_eq!(o.calls.load(Ordering::SeqCst), 4);
         let s = a.stats();
         assert_eq!(
-            (s.decided, s.cache_hits, s.enabled, s.blocked, s.solver_failures),
+            (
+                s.decided,
+                s.cache_hits,
+                s.enabled,
+                s.blocked,
+                s.solver_failures
+            ),
             (4, 1, 2, 1, 1)
         );
         assert_eq!(seen.get(), 4);

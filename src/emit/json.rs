@@ -125,7 +125,9 @@ impl PlanReport {
                 AgentReport {
                     index: run.agent,
                     name: run.name.clone(),
-                    task: ag.and_then(|a| a.task.as_ref()).map(|t| t.formula.to_string()),
+                    task: ag
+                        .and_then(|a| a.task.as_ref())
+                        .map(|t| t.formula.to_string()),
                     start: ag.map(|a| a.start).unwrap_or([0.0, 0.0]),
                     loop_start: run.loop_start,
                     cycle_len: run.cycle_len(),

@@ -30,7 +30,13 @@ pub fn text(model: &Model, plan: &Plan) -> String {
         let names: Vec<String> = c
             .agents
             .iter()
-            .map(|&g| model.agents.get(g).map(|a| a.name.clone()).unwrap_or_default())
+            .map(|&g| {
+                model
+                    .agents
+                    .get(g)
+                    .map(|a| a.name.clone())
+                    .unwrap_or_default()
+            })
             .collect();
         let _ = writeln!(
             out,
@@ -106,11 +112,7 @@ pub fn text(model: &Model, plan: &Plan) -> String {
         };
         let _ = writeln!(out, "{}", line(head));
         for r in &rows {
-            let _ = writeln!(
-                out,
-                "{}",
-                line([&r[0], &r[1], &r[2], &r[3], &r[4], &r[5]])
-            );
+            let _ = writeln!(out, "{}", line([&r[0], &r[1], &r[2], &r[3], &r[4], &r[5]]));
         }
         let _ = writeln!(
             out,

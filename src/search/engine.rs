@@ -124,9 +124,9 @@ impl Relaxed {
         let bits = self.bits;
         let full = self.full();
         let m0 = self.acc[v as usize] & full;
-        let succ: Vec<u32> =
-            self.succ[self.succ_off[v as usize] as usize..self.succ_off[v as usize + 1] as usize]
-                .to_vec();
+        let succ: Vec<u32> = self.succ
+            [self.succ_off[v as usize] as usize..self.succ_off[v as usize + 1] as usize]
+            .to_vec();
         let acc: Vec<u64> = succ.iter().map(|&y| self.acc[y as usize] & full).collect();
         let dist = self.back_to(v);
         let mut best = INF;
@@ -271,10 +271,9 @@ impl<'e, 'a> Engine<'e, 'a> {
             .collect();
         let mut size = vec![0u32; ncomp];
         let mut acc = vec![0u64; ncomp];
-        for v in 0..n {
-            let c = comp[v] as usize;
-            size[c] += 1;
-            acc[c] |= self.auts[g].accepting(table.get(v as u32)[1]);
+        for (&c, &a) in comp.iter().zip(&node_acc) {
+            size[c as usize] += 1;
+            acc[c as usize] |= a;
         }
         let mut to_goal = vec![INF; n];
         let mut queue = Vec::new();
@@ -306,7 +305,11 @@ impl<'e, 'a> Engine<'e, 'a> {
             succ_off,
             succ,
             acc: node_acc,
-            bits: if sets <= MAX_LAYER_BITS { sets as u32 } else { 0 },
+            bits: if sets <= MAX_LAYER_BITS {
+                sets as u32
+            } else {
+                0
+            },
             pred_off,
             pred,
             to_goal,
@@ -555,11 +558,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                 .max()
                 .unwrap_or(0)
         };
-        let mut bound = starts
-            .iter()
-            .map(|s| hstart(self, s))
-            .min()
-            .unwrap_or(INF);
+        let mut bound = starts.iter().map(|s| hstart(self, s)).min().unwrap_or(INF);
         if bound == INF {
             return Ok(CompResult::None(NoPlanReason::GeometryAlone {
                 agent: agents[0],
@@ -595,9 +594,8 @@ impl<'e, 'a> Engine<'e, 'a> {
                     // candidate tests
                     for (k, st) in states.iter().enumerate() {
                         if st[0] == 0
-                            && (0..m).all(|a| {
-                                self.h_goal(agents[a], st[1 + 2 * a], st[2 + 2 * a]) == 0
-                            })
+                            && (0..m)
+                                .all(|a| self.h_goal(agents[a], st[1 + 2 * a], st[2 + 2 * a]) == 0)
                             && bad.find(st).is_none()
                         {
                             let cap = best.as_ref().map(|b| b.0 - 1);
@@ -633,7 +631,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                         let pid = chunk[k];
                         // States pruned by the bound, for the next bound.
                         let stf = &states[k];
-                        let min_pruned = self.min_pruned(&comp, stf, depth, limit);
+                        let min_pruned = self.min_pruned(&comp, stf, depth, Prune::Goal(limit));
                         next_bound = next_bound.min(min_pruned);
                         let (table_r, parent_r, next_r, budget) =
                             (&mut table, &mut parent, &mut next_layer, &mut self.budget);
@@ -680,7 +678,10 @@ impl<'e, 'a> Engine<'e, 'a> {
 
     /// The smallest `depth + 1 + h` over the geometric successors of `st` that the bound
     /// pruned (a lower bound for the next iteration's bound; `INF` if none).
-    fn min_pruned(&mut self, comp: &Comp, st: &[u32], depth: u32, limit: u32) -> u32 {
+    fn min_pruned(&mut self, comp: &Comp, st: &[u32], depth: u32, prune: Prune) -> u32 {
+        let limit = match prune {
+            Prune::Goal(l) | Prune::Back(l, _) => l,
+        };
         // A joint successor is pruned iff some agent's h exceeds `limit`; its f is the max
         // over agents. The smallest such f: for each agent the smallest h it can take, and the
         // smallest h above `limit`; combine.
@@ -700,7 +701,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                 let letter = self.letters[g][ti as usize];
                 let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
                 for t2 in nexts {
-                    let hv = self.h_goal(g, ti, t2);
+                    let hv = self.h(comp, a, ti, t2, &prune);
                     lo = lo.min(hv);
                     if hv > limit {
                         over = over.min(hv);
@@ -715,9 +716,9 @@ impl<'e, 'a> Engine<'e, 'a> {
         }
         let base = best_all.iter().copied().max().unwrap_or(0);
         let mut f = INF;
-        for a in 0..m {
-            if best_over[a] != INF {
-                f = f.min(best_over[a].max(base));
+        for &over in &best_over {
+            if over != INF {
+                f = f.min(over.max(base));
             }
         }
         if f == INF {
@@ -802,8 +803,12 @@ impl<'e, 'a> Engine<'e, 'a> {
                         let pid = chunk[k];
                         let node = &nodes[k];
                         let mask = u64::from(node[1 + 2 * m]) | (u64::from(node[2 + 2 * m]) << 32);
-                        next_bound = next_bound
-                            .min(self.min_pruned_back(comp, &states[k], mask, depth, limit));
+                        next_bound = next_bound.min(self.min_pruned(
+                            comp,
+                            &states[k],
+                            depth,
+                            Prune::Back(limit, mask),
+                        ));
                         let mut hit = None;
                         let auts = &self.auts;
                         let (table_r, parent_r, next_r, budget) =
@@ -814,7 +819,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                                 acc |= auts[g].accepting(st[2 + 2 * a]) << comp.shift[a];
                             }
                             let mask2 = mask | acc;
-                            if &st[..] == s && mask2 & full == full {
+                            if st == s && mask2 & full == full {
                                 hit = Some(pid);
                                 return Ok(true);
                             }
@@ -857,57 +862,6 @@ impl<'e, 'a> Engine<'e, 'a> {
                 return Ok(CycleResult::Exhausted);
             }
             bound = next_bound.max(bound + 1);
-        }
-    }
-
-    fn min_pruned_back(
-        &mut self,
-        comp: &Comp,
-        st: &[u32],
-        mask: u64,
-        depth: u32,
-        limit: u32,
-    ) -> u32 {
-        let m = comp.agents.len();
-        let mut best_all = Vec::with_capacity(m);
-        let mut best_over = Vec::with_capacity(m);
-        for a in 0..m {
-            let g = comp.agents[a];
-            let (c, t) = (st[1 + 2 * a], st[2 + 2 * a]);
-            let cell = self.cell(c);
-            let (mut lo, mut over) = (INF, INF);
-            for d in Dir::ALL {
-                let Some(tc) = self.grid.neighbour(cell, d) else {
-                    continue;
-                };
-                let ti = self.grid.index_of(tc).unwrap_or(0) as u32;
-                let letter = self.letters[g][ti as usize];
-                let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
-                for t2 in nexts {
-                    let hv = self.h(comp, a, ti, t2, &Prune::Back(limit, mask));
-                    lo = lo.min(hv);
-                    if hv > limit {
-                        over = over.min(hv);
-                    }
-                }
-            }
-            if lo == INF {
-                return INF;
-            }
-            best_all.push(lo);
-            best_over.push(over);
-        }
-        let base = best_all.iter().copied().max().unwrap_or(0);
-        let mut f = INF;
-        for a in 0..m {
-            if best_over[a] != INF {
-                f = f.min(best_over[a].max(base));
-            }
-        }
-        if f == INF {
-            INF
-        } else {
-            depth + 1 + f
         }
     }
 }

@@ -163,14 +163,8 @@ fn ser_q<S: serde::Serializer>(q: &Q, s: S) -> Result<S::Ok, S::Error> {
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum SearchOutcome {
     Plan(Plan),
-    NoPlan {
-        explored: u64,
-        reason: NoPlanReason,
-    },
-    LimitReached {
-        which: Limit,
-        explored: u64,
-    },
+    NoPlan { explored: u64, reason: NoPlanReason },
+    LimitReached { which: Limit, explored: u64 },
 }
 
 /// Components of the (symmetrized) neighbour graph: each sorted, ordered by smallest agent.
@@ -244,6 +238,8 @@ pub fn cell_labels(model: &Model, agent: usize, cell: Hex) -> Vec<String> {
         .collect()
 }
 
+// `Diagnostic` is the project's one error type; it is large but returned once per search.
+#[allow(clippy::result_large_err)]
 /// Searches the preferred accepting lasso of every component. `automata[i]` is agent `i`'s
 /// task automaton (`None`: no task, every run accepted).
 pub fn search<A: TimedAutomaton>(
@@ -257,6 +253,7 @@ pub fn search<A: TimedAutomaton>(
 }
 
 /// [`search`] over type-erased automata (agents may use automata of different types).
+#[allow(clippy::result_large_err)]
 pub fn search_erased<'m>(
     model: &'m Model,
     mut automata: Vec<Box<dyn AgentAutomaton + 'm>>,
@@ -458,7 +455,10 @@ impl SearchOutcome {
                     let ag = &model.agents[*agent];
                     Diagnostic::error(
                         "E0604",
-                        format!("the start of agent `{}` lies in no cell of the workspace", ag.name),
+                        format!(
+                            "the start of agent `{}` lies in no cell of the workspace",
+                            ag.name
+                        ),
                     )
                     .at(ag.start_span, "this start position")
                 }

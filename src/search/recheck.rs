@@ -83,7 +83,9 @@ pub fn recheck(
         }
         for (mu, c) in r.cells.iter().enumerate() {
             if !grid.contains(*c) {
-                return Err(format!("run of `{name}`: cell {c} at step {mu} is not in W"));
+                return Err(format!(
+                    "run of `{name}`: cell {c} at step {mu} is not in W"
+                ));
             }
         }
     }
@@ -139,10 +141,16 @@ pub fn recheck(
             return Err(format!("the timed word of `{}` overflows", ag.name));
         };
         if !w.is_well_formed() {
-            return Err(format!("the timed word of `{}` is not well formed", ag.name));
+            return Err(format!(
+                "the timed word of `{}` is not well formed",
+                ag.name
+            ));
         }
         if !holds(i, &w) {
-            return Err(format!("the task of `{}` does not hold on its run", ag.name));
+            return Err(format!(
+                "the task of `{}` does not hold on its run",
+                ag.name
+            ));
         }
     }
     Ok(())
