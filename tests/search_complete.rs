@@ -60,6 +60,14 @@ fn letter(model: &Model, agent: usize, aut: &TestTask, cell: Hex) -> u64 {
     l
 }
 
+/// The preferred lasso as the brute force finds it: shape and each agent's cells.
+#[derive(Debug, PartialEq)]
+struct Lasso {
+    l: usize,
+    c: usize,
+    cells: Vec<Vec<Hex>>,
+}
+
 /// Brute force: the whole reachable joint product of a component, its SCCs, and the smallest
 /// (loop start, cycle length) over all accepting lassos. `None`: no accepting lasso.
 fn brute(
@@ -67,7 +75,7 @@ fn brute(
     comp: &[usize],
     tasks: &[TestTask],
     oracle: &dyn TransitionOracle,
-) -> Option<(usize, usize)> {
+) -> Option<Lasso> {
     let grid = &model.grid;
     let t: Q = model.timing.step;
     let off_centre = comp.iter().any(|&g| {
@@ -152,6 +160,7 @@ fn brute(
     let mut ids: HashMap<JState, usize> = HashMap::new();
     let mut states: Vec<JState> = Vec::new();
     let mut dist: Vec<usize> = Vec::new();
+    let mut parent: Vec<usize> = Vec::new();
     let mut edges: Vec<Vec<usize>> = Vec::new();
     let mut queue = VecDeque::new();
     for s in inits {
@@ -159,6 +168,7 @@ fn brute(
             ids.insert(s.clone(), states.len());
             states.push(s);
             dist.push(0);
+            parent.push(usize::MAX);
             queue.push_back(states.len() - 1);
         }
     }
@@ -171,6 +181,7 @@ fn brute(
                     ids.insert(s.clone(), states.len());
                     states.push(s);
                     dist.push(dist[v] + 1);
+                    parent.push(v);
                     queue.push_back(states.len() - 1);
                     states.len() - 1
                 }
@@ -243,35 +254,57 @@ fn brute(
         .filter(|&v| has_edge[scc[v]] && cover[scc[v]] == full)
         .collect();
     let l = good.iter().map(|&v| dist[v]).min()?;
-    // shortest accepting cycle through each good state at depth l
-    let mut best = usize::MAX;
+    // shortest accepting cycle through each good state at depth l; the first such state in
+    // breadth-first order (= lexicographic order of its prefix) with the shortest cycle wins
+    let mut best: Option<(usize, Vec<usize>, usize)> = None; // (c, cycle states, s)
     for &s in good.iter().filter(|&&v| dist[v] == l) {
         let m0 = acc(&states[s]);
-        let mut seen: HashMap<(usize, u64), usize> = HashMap::new();
+        let mut seen: HashMap<(usize, u64), (usize, Option<(usize, u64)>)> = HashMap::new();
         let mut q = VecDeque::new();
-        seen.insert((s, m0), 0);
+        seen.insert((s, m0), (0, None));
         q.push_back((s, m0));
         let mut found = None;
         'bfs: while let Some((v, m)) = q.pop_front() {
-            let d = seen[&(v, m)];
+            let d = seen[&(v, m)].0;
             for &w in &edges[v] {
                 let m2 = m | acc(&states[w]);
                 if w == s && m2 == full {
-                    found = Some(d + 1);
+                    found = Some((d + 1, (v, m)));
                     break 'bfs;
                 }
                 if let std::collections::hash_map::Entry::Vacant(e) = seen.entry((w, m2)) {
-                    e.insert(d + 1);
+                    e.insert((d + 1, Some((v, m))));
                     q.push_back((w, m2));
                 }
             }
         }
-        if let Some(c) = found {
-            best = best.min(c);
+        if let Some((c, last)) = found {
+            if best.as_ref().is_none_or(|b| c < b.0) {
+                let mut cyc = vec![];
+                let mut node = Some(last);
+                while let Some(nd) = node {
+                    cyc.push(nd.0);
+                    node = seen[&nd].1;
+                }
+                cyc.reverse();
+                best = Some((c, cyc, s));
+            }
         }
     }
-    assert!(best != usize::MAX, "a good state without a cycle");
-    Some((l, best))
+    let (c, cyc, s) = best.expect("a good state without a cycle");
+    let mut prefix = vec![];
+    let mut v = s;
+    while v != usize::MAX {
+        prefix.push(v);
+        v = parent[v];
+    }
+    prefix.reverse();
+    prefix.pop(); // s starts the cycle
+    let all: Vec<usize> = prefix.into_iter().chain(cyc).collect();
+    let cells = (0..comp.len())
+        .map(|a| all.iter().map(|&v| states[v].1[a]).collect())
+        .collect();
+    Some(Lasso { l, c, cells })
 }
 
 struct Instance {
@@ -311,7 +344,7 @@ fn check(inst: &Instance) -> String {
         max_seconds: 600.0,
     };
     let out = search(model, &refs, &mut abs, &limits).expect("search input is valid");
-    let mut expect: BTreeMap<Vec<usize>, Option<(usize, usize)>> = BTreeMap::new();
+    let mut expect: BTreeMap<Vec<usize>, Option<Lasso>> = BTreeMap::new();
     for c in comps(model) {
         let r = brute(model, &c, &brute_tasks, oracle);
         expect.insert(c, r);
@@ -325,13 +358,22 @@ fn check(inst: &Instance) -> String {
                 inst.name
             );
             for cp in &plan.components {
+                let b = expect[&cp.agents].as_ref().unwrap();
                 assert_eq!(
-                    expect[&cp.agents],
-                    Some((cp.prefix, cp.cycle)),
+                    (b.l, b.c),
+                    (cp.prefix, cp.cycle),
                     "{}: component {:?}",
                     inst.name,
                     cp.agents
                 );
+                // the tie-breaking order too: the very same runs
+                for (a, &g) in cp.agents.iter().enumerate() {
+                    assert_eq!(
+                        b.cells[a], plan.agents[g].cells,
+                        "{}: run of agent {g}",
+                        inst.name
+                    );
+                }
             }
             assert_eq!(plan.components.len(), expect.len());
             let enabled = |k: &TransitionKey| oracle.decide(k).enabled;
@@ -530,6 +572,7 @@ fn random_instances_match_brute_force() {
     let mut rng = Lcg(0x5eed);
     let mut plans = 0;
     let mut none = 0;
+    let mut coupled_plans = 0;
     for case in 0..40 {
         let half = [2.5, 3.0, 3.5][rng.below(3) as usize];
         let grid = mitlc::geometry::Grid::new([-half, half], [-half, half], 1.0);
@@ -592,8 +635,12 @@ fn random_instances_match_brute_force() {
             none += 1;
         } else {
             plans += 1;
+            coupled_plans += usize::from(inst.coupling.is_some());
         }
     }
     // both verdicts are exercised
-    assert!(plans >= 5 && none >= 3, "plans {plans}, none {none}");
+    assert!(
+        plans >= 5 && none >= 3 && coupled_plans >= 3,
+        "plans {plans} ({coupled_plans} coupled), none {none}"
+    );
 }
