@@ -218,7 +218,9 @@ impl<'a> Abstraction<'a> {
         !self.grid.contains(key.cell) || !self.grid.contains(key.target())
     }
 
-    fn count(&mut self, r: &TransitionResult) {
+    /// Counts a fresh decision and makes `enabled` agree with the verdict.
+    fn count(&mut self, r: &mut TransitionResult) {
+        r.enabled = matches!(r.verdict, Verdict::Enabled { .. });
         self.stats.decided += 1;
         match r.verdict {
             Verdict::Enabled { .. } => self.stats.enabled += 1,
@@ -241,9 +243,9 @@ impl<'a> Abstraction<'a> {
             }
             return e.result.enabled;
         }
-        let r = self.oracle.decide(key);
-        let en = r.enabled && matches!(r.verdict, Verdict::Enabled { .. });
-        self.count(&r);
+        let mut r = self.oracle.decide(key);
+        self.count(&mut r);
+        let en = r.enabled;
         self.table.insert(
             key.clone(),
             Entry {
@@ -273,8 +275,8 @@ impl<'a> Abstraction<'a> {
         } else {
             keys.par_iter().map(|k| oracle.decide(k)).collect()
         };
-        for (k, r) in keys.into_iter().zip(results) {
-            self.count(&r);
+        for (k, mut r) in keys.into_iter().zip(results) {
+            self.count(&mut r);
             self.table.insert(
                 k,
                 Entry {

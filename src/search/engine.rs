@@ -14,6 +14,8 @@ use std::time::Instant;
 pub(crate) const INF: u32 = u32::MAX;
 /// Largest number of an agent's acceptance sets tracked in the cycle heuristic.
 const MAX_LAYER_BITS: usize = 6;
+/// Cycle-heuristic tables kept per agent (each is `nodes · 2^bits` words).
+const BACK_CACHE: usize = 64;
 /// States per prefetch batch.
 const CHUNK: usize = 512;
 
@@ -80,6 +82,9 @@ impl Relaxed {
     /// `target` having visited all. Backward BFS over the layered graph, cached.
     fn back_to(&mut self, target: u32) -> &[u32] {
         if !self.back.contains_key(&target) {
+            if self.back.len() >= BACK_CACHE {
+                self.back.clear();
+            }
             let n = self.table.len();
             let bits = self.bits;
             let full = self.full();

@@ -256,7 +256,7 @@ pub fn search<A: TimedAutomaton>(
 #[allow(clippy::result_large_err)]
 pub fn search_erased<'m>(
     model: &'m Model,
-    mut automata: Vec<Box<dyn AgentAutomaton + 'm>>,
+    automata: Vec<Box<dyn AgentAutomaton + 'm>>,
     abs: &mut Abstraction<'_>,
     limits: &SearchLimits,
 ) -> Result<SearchOutcome, Diagnostic> {
@@ -271,7 +271,6 @@ pub fn search_erased<'m>(
             ),
         ));
     }
-    automata.truncate(n);
     let mut letters = Vec::with_capacity(n);
     for (i, a) in automata.iter().enumerate() {
         if a.props().len() > 64 {

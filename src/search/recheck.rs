@@ -123,7 +123,8 @@ pub fn recheck(
                     context: model.agents[g]
                         .neighbours
                         .iter()
-                        .map(|&j| plan.agents[j].cells[mu])
+                        .filter_map(|&j| plan.agents.get(j).and_then(|r| r.cells.get(mu)))
+                        .copied()
                         .collect(),
                     initial: differs && mu == 0,
                 };
