@@ -15,6 +15,8 @@ use mitlc::search::{recheck, search, SearchLimits, SearchOutcome};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 
 type JState = (bool, Vec<Hex>, Vec<TestState>);
+/// A node of the layered graph: joint state id, sets visited.
+type Node = (usize, u64);
 
 /// Components of the neighbour graph, computed here independently.
 fn comps(model: &Model) -> Vec<Vec<usize>> {
@@ -259,7 +261,7 @@ fn brute(
     let mut best: Option<(usize, Vec<usize>, usize)> = None; // (c, cycle states, s)
     for &s in good.iter().filter(|&&v| dist[v] == l) {
         let m0 = acc(&states[s]);
-        let mut seen: HashMap<(usize, u64), (usize, Option<(usize, u64)>)> = HashMap::new();
+        let mut seen: HashMap<Node, (usize, Option<Node>)> = HashMap::new();
         let mut q = VecDeque::new();
         seen.insert((s, m0), (0, None));
         q.push_back((s, m0));
