@@ -11,7 +11,8 @@ use mitlc::model::Model;
 use mitlc::rational::{q, Q};
 use mitlc::search::testing::*;
 use mitlc::search::{
-    plan_word, recheck, search, Limit, NoPlanReason, Plan, SearchLimits, SearchOutcome,
+    plan_word, recheck, search, transition_key, Limit, NoPlanReason, Plan, SearchLimits,
+    SearchOutcome,
 };
 
 fn three(k_window: (i128, i128)) -> (Model, Vec<TestTask>) {
@@ -166,6 +167,7 @@ fn blocked_transitions_are_avoided_by_the_next_search() {
         context: vec![first.agents[1].cells[0], first.agents[2].cells[0]],
         initial: false,
     };
+    assert_eq!(transition_key(&first, &m, 0, 0), Some(key.clone()));
     abs.block(&key, "corridor violated at t = 1.4");
     let second = plan_of(run(&m, &tasks, &mut abs, big()));
     assert_ne!(second.agents[0].cells[1], first.agents[0].cells[1]);

@@ -18,7 +18,7 @@ mod recheck;
 pub mod tba;
 pub mod testing;
 
-pub use recheck::{plan_word, recheck};
+pub use recheck::{plan_word, recheck, transition_key};
 pub use tba::{erase_all, AgentAutomaton, Interned, TrueAutomaton};
 
 use crate::abstraction::{Abstraction, AbstractionStats};

@@ -41,6 +41,48 @@ pub fn plan_word(plan: &Plan, agent: usize, model: &Model) -> Option<LassoWord> 
     })
 }
 
+/// The transition agent `agent` takes from position `mu` of its run (to `mu + 1`, or from
+/// the last position back to the loop start), as the abstraction keys it: what validation
+/// blocks when the closed loop fails on that step. `None` if `mu` or the agent is out of range
+/// or the step is no move to an adjacent cell.
+pub fn transition_key(
+    plan: &Plan,
+    model: &Model,
+    agent: usize,
+    mu: usize,
+) -> Option<TransitionKey> {
+    let r = plan.agents.iter().find(|r| r.agent == agent)?;
+    let from = *r.cells.get(mu)?;
+    let next = if mu + 1 < r.cells.len() {
+        mu + 1
+    } else {
+        r.loop_start
+    };
+    let to = *r.cells.get(next)?;
+    let dir = Dir::ALL.into_iter().find(|d| from.step(*d) == to)?;
+    let comp = components(model).into_iter().find(|c| c.contains(&agent))?;
+    let context = model
+        .agents
+        .get(agent)?
+        .neighbours
+        .iter()
+        .map(|&j| {
+            plan.agents
+                .iter()
+                .find(|x| x.agent == j)
+                .and_then(|x| x.cells.get(mu))
+                .copied()
+        })
+        .collect::<Option<Vec<_>>>()?;
+    Some(TransitionKey {
+        agent,
+        cell: from,
+        dir,
+        context,
+        initial: mu == 0 && initial_differs(model, &comp),
+    })
+}
+
 /// Checks `plan` against the model, the abstraction (`enabled` answers whether a transition is
 /// enabled in its context: the oracle, or the abstraction's cache including blocked keys) and
 /// the semantics (`holds(agent, word)` evaluates the agent's task on its word). Returns the
