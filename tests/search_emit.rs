@@ -72,6 +72,10 @@ fn json_snapshot() {
     assert_eq!(v["schema"], "mitlc-plan/1");
     assert_eq!(v["agents"].as_array().unwrap().len(), 3);
     assert!(v["validation"].is_null());
+    // the outcome itself serializes too (tagged)
+    let o = serde_json::to_value(SearchOutcome::Plan(p.clone())).unwrap();
+    assert_eq!(o["outcome"], "plan");
+    assert_eq!(o["step"], "3");
     insta::assert_snapshot!(j);
 }
 

@@ -19,6 +19,12 @@ const BACK_CACHE: usize = 64;
 /// States per prefetch batch.
 const CHUNK: usize = 512;
 
+/// `x << s`, 0 when the shift is 64 or more (agents without sets after 64 others).
+#[inline]
+fn shl(x: u64, s: u32) -> u64 {
+    x.checked_shl(s).unwrap_or(0)
+}
+
 /// Why a search pass stopped early.
 #[derive(Debug)]
 pub(crate) enum Stop {
@@ -344,7 +350,7 @@ impl<'e, 'a> Engine<'e, 'a> {
         match &self.relaxed[g] {
             Some(r) => match r.node(cell, tba) {
                 Some(v) => {
-                    let m = (mask >> comp.shift[a]) & r.full();
+                    let m = mask.checked_shr(comp.shift[a]).unwrap_or(0) & r.full();
                     comp.back[a]
                         .get(((v as usize) << r.bits) | m as usize)
                         .copied()
@@ -361,7 +367,7 @@ impl<'e, 'a> Engine<'e, 'a> {
             Prune::Goal(_) => self.h_goal(comp.agents[a], cell, tba),
             Prune::Back(_, mask) => {
                 let g = comp.agents[a];
-                let acc = self.auts[g].accepting(tba) << comp.shift[a];
+                let acc = shl(self.auts[g].accepting(tba), comp.shift[a]);
                 self.h_back(comp, a, cell, tba, mask | acc)
             }
         }
@@ -462,7 +468,7 @@ impl<'e, 'a> Engine<'e, 'a> {
     fn joint_acc(&self, comp: &Comp, st: &[u32]) -> u64 {
         let mut m = 0u64;
         for (a, &g) in comp.agents.iter().enumerate() {
-            m |= self.auts[g].accepting(st[2 + 2 * a]) << comp.shift[a];
+            m |= shl(self.auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
         }
         m
     }
@@ -821,7 +827,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                         let done = Self::each_successor(per, &mut buf, |st| {
                             let mut acc = 0u64;
                             for (a, &g) in comp.agents.iter().enumerate() {
-                                acc |= auts[g].accepting(st[2 + 2 * a]) << comp.shift[a];
+                                acc |= shl(auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
                             }
                             let mask2 = mask | acc;
                             if st == s && mask2 & full == full {

@@ -74,7 +74,14 @@ impl<'a, A: TimedAutomaton> Interned<'a, A> {
             return id;
         }
         let id = self.states.len() as u32;
-        self.acc.push(self.aut.accepting(&s));
+        // Only the declared sets count (stray bits would alias another agent's sets).
+        let sets = self.aut.acceptance_sets();
+        let full = if sets >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << sets) - 1
+        };
+        self.acc.push(self.aut.accepting(&s) & full);
         self.ids.insert(s.clone(), id);
         self.states.push(s);
         id
