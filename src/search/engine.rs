@@ -421,7 +421,7 @@ impl<'e, 'a> Engine<'e, 'a> {
         comp: &Comp,
         states: &[Vec<u32>],
         prunes: &[Prune],
-    ) -> Vec<Vec<Vec<Move>>> {
+    ) -> Result<Vec<Vec<Vec<Move>>>, Stop> {
         let m = comp.agents.len();
         let mut cands: Vec<Vec<Vec<Move>>> = Vec::with_capacity(states.len());
         let mut keys = Vec::new();
@@ -441,6 +441,10 @@ impl<'e, 'a> Engine<'e, 'a> {
             cands.push(per);
         }
         self.abs.prefetch(keys);
+        // A batch of real solves can take long: check the time budget after each.
+        if self.budget.start.elapsed().as_secs_f64() > self.budget.max_seconds {
+            return Err(Stop::Limit(Limit::Seconds));
+        }
         for (st, per) in states.iter().zip(cands.iter_mut()) {
             for (a, mv) in per.iter_mut().enumerate() {
                 let mut last: Option<(Dir, bool)> = None;
@@ -462,7 +466,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                 *mv = kept;
             }
         }
-        cands
+        Ok(cands)
     }
 
     fn joint_acc(&self, comp: &Comp, st: &[u32]) -> u64 {
@@ -637,7 +641,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                     }
                     let limit = bound - depth - 1;
                     let prunes = vec![Prune::Goal(limit); states.len()];
-                    let moves = self.batch_moves(&comp, &states, &prunes);
+                    let moves = self.batch_moves(&comp, &states, &prunes)?;
                     for (k, per) in moves.iter().enumerate() {
                         let pid = chunk[k];
                         // States pruned by the bound, for the next bound.
@@ -809,7 +813,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                             )
                         })
                         .collect();
-                    let moves = self.batch_moves(comp, &states, &prunes);
+                    let moves = self.batch_moves(comp, &states, &prunes)?;
                     for (k, per) in moves.iter().enumerate() {
                         let pid = chunk[k];
                         let node = &nodes[k];

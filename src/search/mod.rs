@@ -37,7 +37,8 @@ pub struct SearchLimits {
     /// Product states the search may create, summed over all its passes (the per-agent relaxed
     /// products, every iteration of the prefix search, every cycle search).
     pub max_states: u64,
-    /// Wall-clock budget in seconds, checked every 256 states.
+    /// Wall-clock budget in seconds, checked every 256 states and after every batch of
+    /// transition decisions.
     pub max_seconds: f64,
 }
 
