@@ -291,3 +291,55 @@ fn every_search_code_has_its_documentation() {
         assert!(doc.starts_with(&format!("# {c}: ")), "{c}: bad first line");
     }
 }
+
+#[test]
+fn paper_like_instance_meets_its_windows() {
+    // The paper's agents, starts and tasks on [-10, 10]², T = 3, all mutual neighbours; the
+    // regions are placed here (the paper does not give them).
+    let h = Hex::new;
+    let tasks = vec![
+        TestTask::Eventually(Eventually::new("red", q(15), Some(q(27)))),
+        TestTask::Eventually(Eventually::new(
+            "green",
+            mitlc::rational::ratio(15, 2).unwrap(),
+            Some(q(22)),
+        )),
+        TestTask::Eventually(Eventually::new("grey", q(0), Some(q(19)))),
+    ];
+    let rh = 3f64.sqrt() / 2.0;
+    let starts = [[0.0, 10.0 * rh], [-6.0, -8.0 * rh], [7.5, -7.0 * rh]];
+    let regions = [
+        ("red", vec![h(4, 0), h(5, 0), h(4, 1)]),
+        ("green", vec![h(-3, 1), h(-2, 1), h(-3, 2)]),
+        ("grey", vec![h(0, -1), h(1, -1), h(0, 0)]),
+    ];
+    let grid = mitlc::geometry::Grid::new([-10.0, 10.0], [-10.0, 10.0], 1.0);
+    let agents = (0..3)
+        .map(|i| {
+            let nb: Vec<usize> = (0..3).filter(|&j| j != i).collect();
+            AgentSpec::new(&format!("agent{}", i + 1), grid.cell_of(starts[i]).unwrap())
+                .prop(regions[i].0, &regions[i].1)
+                .neighbours(&nb)
+                .task(tasks[i].formula())
+        })
+        .collect();
+    let m = model([-10.0, 10.0], [-10.0, 10.0], 1.0, q(3), agents);
+    assert_eq!(m.agents[0].start_cell, h(0, 5));
+    assert_eq!(m.agents[1].start_cell, h(-4, -2));
+    assert_eq!(m.agents[2].start_cell, h(5, -6));
+    let oracle = ProximityOracle {
+        grid: &m.grid,
+        k: 12,
+    };
+    let mut abs = Abstraction::new(&oracle, &m.grid);
+    let p = plan_of(run(&m, &tasks, &mut abs, big()));
+    let enabled = |k: &TransitionKey| abs.get(k).is_some_and(|r| r.enabled);
+    let holds = |i: usize, w: &mitlc::mitl::word::LassoWord| tasks[i].holds(w);
+    recheck(&p, &m, &enabled, &holds).unwrap();
+    // red is 4 steps from agent 1's start, but the window opens at 15 = 5·T: the earliest
+    // step from which the run can repeat is 5
+    let w = plan_word(&p, 0, &m).unwrap();
+    assert!((0..w.len())
+        .any(|k| w.letters[k].contains("red") && w.times[k] >= q(15) && w.times[k] <= q(27)));
+    assert_eq!(p.components[0].prefix, 5);
+}
