@@ -51,7 +51,14 @@ fn text_snapshot() {
 #[test]
 fn coupled_text_snapshot() {
     let (m, tasks) = instance();
-    let p = plan(&m, &tasks, &ProximityOracle { grid: &m.grid, k: 4 });
+    let p = plan(
+        &m,
+        &tasks,
+        &ProximityOracle {
+            grid: &m.grid,
+            k: 4,
+        },
+    );
     insta::assert_snapshot!(emit::text(&m, &p));
 }
 
@@ -65,6 +72,10 @@ fn json_snapshot() {
     assert_eq!(v["schema"], "mitlc-plan/1");
     assert_eq!(v["agents"].as_array().unwrap().len(), 3);
     assert!(v["validation"].is_null());
+    // the outcome itself serializes too (tagged)
+    let o = serde_json::to_value(SearchOutcome::Plan(p.clone())).unwrap();
+    assert_eq!(o["outcome"], "plan");
+    assert_eq!(o["step"], "3");
     insta::assert_snapshot!(j);
 }
 

@@ -14,8 +14,16 @@ use std::time::Instant;
 pub(crate) const INF: u32 = u32::MAX;
 /// Largest number of an agent's acceptance sets tracked in the cycle heuristic.
 const MAX_LAYER_BITS: usize = 6;
+/// Cycle-heuristic tables kept per agent (each is `nodes · 2^bits` words).
+const BACK_CACHE: usize = 64;
 /// States per prefetch batch.
 const CHUNK: usize = 512;
+
+/// `x << s`, 0 when the shift is 64 or more (agents without sets after 64 others).
+#[inline]
+fn shl(x: u64, s: u32) -> u64 {
+    x.checked_shl(s).unwrap_or(0)
+}
 
 /// Why a search pass stopped early.
 #[derive(Debug)]
@@ -80,6 +88,9 @@ impl Relaxed {
     /// `target` having visited all. Backward BFS over the layered graph, cached.
     fn back_to(&mut self, target: u32) -> &[u32] {
         if !self.back.contains_key(&target) {
+            if self.back.len() >= BACK_CACHE {
+                self.back.clear();
+            }
             let n = self.table.len();
             let bits = self.bits;
             let full = self.full();
@@ -124,9 +135,9 @@ impl Relaxed {
         let bits = self.bits;
         let full = self.full();
         let m0 = self.acc[v as usize] & full;
-        let succ: Vec<u32> =
-            self.succ[self.succ_off[v as usize] as usize..self.succ_off[v as usize + 1] as usize]
-                .to_vec();
+        let succ: Vec<u32> = self.succ
+            [self.succ_off[v as usize] as usize..self.succ_off[v as usize + 1] as usize]
+            .to_vec();
         let acc: Vec<u64> = succ.iter().map(|&y| self.acc[y as usize] & full).collect();
         let dist = self.back_to(v);
         let mut best = INF;
@@ -271,10 +282,9 @@ impl<'e, 'a> Engine<'e, 'a> {
             .collect();
         let mut size = vec![0u32; ncomp];
         let mut acc = vec![0u64; ncomp];
-        for v in 0..n {
-            let c = comp[v] as usize;
-            size[c] += 1;
-            acc[c] |= self.auts[g].accepting(table.get(v as u32)[1]);
+        for (&c, &a) in comp.iter().zip(&node_acc) {
+            size[c as usize] += 1;
+            acc[c as usize] |= a;
         }
         let mut to_goal = vec![INF; n];
         let mut queue = Vec::new();
@@ -306,7 +316,11 @@ impl<'e, 'a> Engine<'e, 'a> {
             succ_off,
             succ,
             acc: node_acc,
-            bits: if sets <= MAX_LAYER_BITS { sets as u32 } else { 0 },
+            bits: if sets <= MAX_LAYER_BITS {
+                sets as u32
+            } else {
+                0
+            },
             pred_off,
             pred,
             to_goal,
@@ -336,7 +350,7 @@ impl<'e, 'a> Engine<'e, 'a> {
         match &self.relaxed[g] {
             Some(r) => match r.node(cell, tba) {
                 Some(v) => {
-                    let m = (mask >> comp.shift[a]) & r.full();
+                    let m = mask.checked_shr(comp.shift[a]).unwrap_or(0) & r.full();
                     comp.back[a]
                         .get(((v as usize) << r.bits) | m as usize)
                         .copied()
@@ -353,7 +367,7 @@ impl<'e, 'a> Engine<'e, 'a> {
             Prune::Goal(_) => self.h_goal(comp.agents[a], cell, tba),
             Prune::Back(_, mask) => {
                 let g = comp.agents[a];
-                let acc = self.auts[g].accepting(tba) << comp.shift[a];
+                let acc = shl(self.auts[g].accepting(tba), comp.shift[a]);
                 self.h_back(comp, a, cell, tba, mask | acc)
             }
         }
@@ -407,7 +421,7 @@ impl<'e, 'a> Engine<'e, 'a> {
         comp: &Comp,
         states: &[Vec<u32>],
         prunes: &[Prune],
-    ) -> Vec<Vec<Vec<Move>>> {
+    ) -> Result<Vec<Vec<Vec<Move>>>, Stop> {
         let m = comp.agents.len();
         let mut cands: Vec<Vec<Vec<Move>>> = Vec::with_capacity(states.len());
         let mut keys = Vec::new();
@@ -427,6 +441,10 @@ impl<'e, 'a> Engine<'e, 'a> {
             cands.push(per);
         }
         self.abs.prefetch(keys);
+        // A batch of real solves can take long: check the time budget after each.
+        if self.budget.start.elapsed().as_secs_f64() > self.budget.max_seconds {
+            return Err(Stop::Limit(Limit::Seconds));
+        }
         for (st, per) in states.iter().zip(cands.iter_mut()) {
             for (a, mv) in per.iter_mut().enumerate() {
                 let mut last: Option<(Dir, bool)> = None;
@@ -448,13 +466,13 @@ impl<'e, 'a> Engine<'e, 'a> {
                 *mv = kept;
             }
         }
-        cands
+        Ok(cands)
     }
 
     fn joint_acc(&self, comp: &Comp, st: &[u32]) -> u64 {
         let mut m = 0u64;
         for (a, &g) in comp.agents.iter().enumerate() {
-            m |= self.auts[g].accepting(st[2 + 2 * a]) << comp.shift[a];
+            m |= shl(self.auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
         }
         m
     }
@@ -555,11 +573,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                 .max()
                 .unwrap_or(0)
         };
-        let mut bound = starts
-            .iter()
-            .map(|s| hstart(self, s))
-            .min()
-            .unwrap_or(INF);
+        let mut bound = starts.iter().map(|s| hstart(self, s)).min().unwrap_or(INF);
         if bound == INF {
             return Ok(CompResult::None(NoPlanReason::GeometryAlone {
                 agent: agents[0],
@@ -595,9 +609,8 @@ impl<'e, 'a> Engine<'e, 'a> {
                     // candidate tests
                     for (k, st) in states.iter().enumerate() {
                         if st[0] == 0
-                            && (0..m).all(|a| {
-                                self.h_goal(agents[a], st[1 + 2 * a], st[2 + 2 * a]) == 0
-                            })
+                            && (0..m)
+                                .all(|a| self.h_goal(agents[a], st[1 + 2 * a], st[2 + 2 * a]) == 0)
                             && bad.find(st).is_none()
                         {
                             let cap = best.as_ref().map(|b| b.0 - 1);
@@ -628,12 +641,12 @@ impl<'e, 'a> Engine<'e, 'a> {
                     }
                     let limit = bound - depth - 1;
                     let prunes = vec![Prune::Goal(limit); states.len()];
-                    let moves = self.batch_moves(&comp, &states, &prunes);
+                    let moves = self.batch_moves(&comp, &states, &prunes)?;
                     for (k, per) in moves.iter().enumerate() {
                         let pid = chunk[k];
                         // States pruned by the bound, for the next bound.
                         let stf = &states[k];
-                        let min_pruned = self.min_pruned(&comp, stf, depth, limit);
+                        let min_pruned = self.min_pruned(&comp, stf, depth, Prune::Goal(limit));
                         next_bound = next_bound.min(min_pruned);
                         let (table_r, parent_r, next_r, budget) =
                             (&mut table, &mut parent, &mut next_layer, &mut self.budget);
@@ -680,7 +693,10 @@ impl<'e, 'a> Engine<'e, 'a> {
 
     /// The smallest `depth + 1 + h` over the geometric successors of `st` that the bound
     /// pruned (a lower bound for the next iteration's bound; `INF` if none).
-    fn min_pruned(&mut self, comp: &Comp, st: &[u32], depth: u32, limit: u32) -> u32 {
+    fn min_pruned(&mut self, comp: &Comp, st: &[u32], depth: u32, prune: Prune) -> u32 {
+        let limit = match prune {
+            Prune::Goal(l) | Prune::Back(l, _) => l,
+        };
         // A joint successor is pruned iff some agent's h exceeds `limit`; its f is the max
         // over agents. The smallest such f: for each agent the smallest h it can take, and the
         // smallest h above `limit`; combine.
@@ -700,7 +716,7 @@ impl<'e, 'a> Engine<'e, 'a> {
                 let letter = self.letters[g][ti as usize];
                 let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
                 for t2 in nexts {
-                    let hv = self.h_goal(g, ti, t2);
+                    let hv = self.h(comp, a, ti, t2, &prune);
                     lo = lo.min(hv);
                     if hv > limit {
                         over = over.min(hv);
@@ -715,9 +731,9 @@ impl<'e, 'a> Engine<'e, 'a> {
         }
         let base = best_all.iter().copied().max().unwrap_or(0);
         let mut f = INF;
-        for a in 0..m {
-            if best_over[a] != INF {
-                f = f.min(best_over[a].max(base));
+        for &over in &best_over {
+            if over != INF {
+                f = f.min(over.max(base));
             }
         }
         if f == INF {
@@ -797,13 +813,17 @@ impl<'e, 'a> Engine<'e, 'a> {
                             )
                         })
                         .collect();
-                    let moves = self.batch_moves(comp, &states, &prunes);
+                    let moves = self.batch_moves(comp, &states, &prunes)?;
                     for (k, per) in moves.iter().enumerate() {
                         let pid = chunk[k];
                         let node = &nodes[k];
                         let mask = u64::from(node[1 + 2 * m]) | (u64::from(node[2 + 2 * m]) << 32);
-                        next_bound = next_bound
-                            .min(self.min_pruned_back(comp, &states[k], mask, depth, limit));
+                        next_bound = next_bound.min(self.min_pruned(
+                            comp,
+                            &states[k],
+                            depth,
+                            Prune::Back(limit, mask),
+                        ));
                         let mut hit = None;
                         let auts = &self.auts;
                         let (table_r, parent_r, next_r, budget) =
@@ -811,10 +831,10 @@ impl<'e, 'a> Engine<'e, 'a> {
                         let done = Self::each_successor(per, &mut buf, |st| {
                             let mut acc = 0u64;
                             for (a, &g) in comp.agents.iter().enumerate() {
-                                acc |= auts[g].accepting(st[2 + 2 * a]) << comp.shift[a];
+                                acc |= shl(auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
                             }
                             let mask2 = mask | acc;
-                            if &st[..] == s && mask2 & full == full {
+                            if st == s && mask2 & full == full {
                                 hit = Some(pid);
                                 return Ok(true);
                             }
@@ -857,57 +877,6 @@ impl<'e, 'a> Engine<'e, 'a> {
                 return Ok(CycleResult::Exhausted);
             }
             bound = next_bound.max(bound + 1);
-        }
-    }
-
-    fn min_pruned_back(
-        &mut self,
-        comp: &Comp,
-        st: &[u32],
-        mask: u64,
-        depth: u32,
-        limit: u32,
-    ) -> u32 {
-        let m = comp.agents.len();
-        let mut best_all = Vec::with_capacity(m);
-        let mut best_over = Vec::with_capacity(m);
-        for a in 0..m {
-            let g = comp.agents[a];
-            let (c, t) = (st[1 + 2 * a], st[2 + 2 * a]);
-            let cell = self.cell(c);
-            let (mut lo, mut over) = (INF, INF);
-            for d in Dir::ALL {
-                let Some(tc) = self.grid.neighbour(cell, d) else {
-                    continue;
-                };
-                let ti = self.grid.index_of(tc).unwrap_or(0) as u32;
-                let letter = self.letters[g][ti as usize];
-                let nexts: Vec<u32> = self.auts[g].successors(t, letter).to_vec();
-                for t2 in nexts {
-                    let hv = self.h(comp, a, ti, t2, &Prune::Back(limit, mask));
-                    lo = lo.min(hv);
-                    if hv > limit {
-                        over = over.min(hv);
-                    }
-                }
-            }
-            if lo == INF {
-                return INF;
-            }
-            best_all.push(lo);
-            best_over.push(over);
-        }
-        let base = best_all.iter().copied().max().unwrap_or(0);
-        let mut f = INF;
-        for a in 0..m {
-            if best_over[a] != INF {
-                f = f.min(best_over[a].max(base));
-            }
-        }
-        if f == INF {
-            INF
-        } else {
-            depth + 1 + f
         }
     }
 }

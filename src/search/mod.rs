@@ -18,7 +18,7 @@ mod recheck;
 pub mod tba;
 pub mod testing;
 
-pub use recheck::{plan_word, recheck};
+pub use recheck::{plan_word, recheck, transition_key};
 pub use tba::{erase_all, AgentAutomaton, Interned, TrueAutomaton};
 
 use crate::abstraction::{Abstraction, AbstractionStats};
@@ -37,7 +37,8 @@ pub struct SearchLimits {
     /// Product states the search may create, summed over all its passes (the per-agent relaxed
     /// products, every iteration of the prefix search, every cycle search).
     pub max_states: u64,
-    /// Wall-clock budget in seconds, checked every 256 states.
+    /// Wall-clock budget in seconds, checked every 256 states and after every batch of
+    /// transition decisions.
     pub max_seconds: f64,
 }
 
@@ -163,14 +164,8 @@ fn ser_q<S: serde::Serializer>(q: &Q, s: S) -> Result<S::Ok, S::Error> {
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum SearchOutcome {
     Plan(Plan),
-    NoPlan {
-        explored: u64,
-        reason: NoPlanReason,
-    },
-    LimitReached {
-        which: Limit,
-        explored: u64,
-    },
+    NoPlan { explored: u64, reason: NoPlanReason },
+    LimitReached { which: Limit, explored: u64 },
 }
 
 /// Components of the (symmetrized) neighbour graph: each sorted, ordered by smallest agent.
@@ -244,6 +239,8 @@ pub fn cell_labels(model: &Model, agent: usize, cell: Hex) -> Vec<String> {
         .collect()
 }
 
+// `Diagnostic` is the project's one error type; it is large but returned once per search.
+#[allow(clippy::result_large_err)]
 /// Searches the preferred accepting lasso of every component. `automata[i]` is agent `i`'s
 /// task automaton (`None`: no task, every run accepted).
 pub fn search<A: TimedAutomaton>(
@@ -257,9 +254,10 @@ pub fn search<A: TimedAutomaton>(
 }
 
 /// [`search`] over type-erased automata (agents may use automata of different types).
+#[allow(clippy::result_large_err)]
 pub fn search_erased<'m>(
     model: &'m Model,
-    mut automata: Vec<Box<dyn AgentAutomaton + 'm>>,
+    automata: Vec<Box<dyn AgentAutomaton + 'm>>,
     abs: &mut Abstraction<'_>,
     limits: &SearchLimits,
 ) -> Result<SearchOutcome, Diagnostic> {
@@ -274,7 +272,6 @@ pub fn search_erased<'m>(
             ),
         ));
     }
-    automata.truncate(n);
     let mut letters = Vec::with_capacity(n);
     for (i, a) in automata.iter().enumerate() {
         if a.props().len() > 64 {
@@ -458,7 +455,10 @@ impl SearchOutcome {
                     let ag = &model.agents[*agent];
                     Diagnostic::error(
                         "E0604",
-                        format!("the start of agent `{}` lies in no cell of the workspace", ag.name),
+                        format!(
+                            "the start of agent `{}` lies in no cell of the workspace",
+                            ag.name
+                        ),
                     )
                     .at(ag.start_span, "this start position")
                 }

@@ -41,6 +41,48 @@ pub fn plan_word(plan: &Plan, agent: usize, model: &Model) -> Option<LassoWord> 
     })
 }
 
+/// The transition agent `agent` takes from position `mu` of its run (to `mu + 1`, or from
+/// the last position back to the loop start), as the abstraction keys it: what validation
+/// blocks when the closed loop fails on that step. `None` if `mu` or the agent is out of range
+/// or the step is no move to an adjacent cell.
+pub fn transition_key(
+    plan: &Plan,
+    model: &Model,
+    agent: usize,
+    mu: usize,
+) -> Option<TransitionKey> {
+    let r = plan.agents.iter().find(|r| r.agent == agent)?;
+    let from = *r.cells.get(mu)?;
+    let next = if mu + 1 < r.cells.len() {
+        mu + 1
+    } else {
+        r.loop_start
+    };
+    let to = *r.cells.get(next)?;
+    let dir = Dir::ALL.into_iter().find(|d| from.step(*d) == to)?;
+    let comp = components(model).into_iter().find(|c| c.contains(&agent))?;
+    let context = model
+        .agents
+        .get(agent)?
+        .neighbours
+        .iter()
+        .map(|&j| {
+            plan.agents
+                .iter()
+                .find(|x| x.agent == j)
+                .and_then(|x| x.cells.get(mu))
+                .copied()
+        })
+        .collect::<Option<Vec<_>>>()?;
+    Some(TransitionKey {
+        agent,
+        cell: from,
+        dir,
+        context,
+        initial: mu == 0 && initial_differs(model, &comp),
+    })
+}
+
 /// Checks `plan` against the model, the abstraction (`enabled` answers whether a transition is
 /// enabled in its context: the oracle, or the abstraction's cache including blocked keys) and
 /// the semantics (`holds(agent, word)` evaluates the agent's task on its word). Returns the
@@ -83,7 +125,9 @@ pub fn recheck(
         }
         for (mu, c) in r.cells.iter().enumerate() {
             if !grid.contains(*c) {
-                return Err(format!("run of `{name}`: cell {c} at step {mu} is not in W"));
+                return Err(format!(
+                    "run of `{name}`: cell {c} at step {mu} is not in W"
+                ));
             }
         }
     }
@@ -121,7 +165,8 @@ pub fn recheck(
                     context: model.agents[g]
                         .neighbours
                         .iter()
-                        .map(|&j| plan.agents[j].cells[mu])
+                        .filter_map(|&j| plan.agents.get(j).and_then(|r| r.cells.get(mu)))
+                        .copied()
                         .collect(),
                     initial: differs && mu == 0,
                 };
@@ -139,10 +184,16 @@ pub fn recheck(
             return Err(format!("the timed word of `{}` overflows", ag.name));
         };
         if !w.is_well_formed() {
-            return Err(format!("the timed word of `{}` is not well formed", ag.name));
+            return Err(format!(
+                "the timed word of `{}` is not well formed",
+                ag.name
+            ));
         }
         if !holds(i, &w) {
-            return Err(format!("the task of `{}` does not hold on its run", ag.name));
+            return Err(format!(
+                "the task of `{}` does not hold on its run",
+                ag.name
+            ));
         }
     }
     Ok(())
