@@ -1,7 +1,8 @@
 //! ROCP solve times on the paper's dynamics (Sec. V): horizons 6, 12 and 30 (h = 0.5, 0.25,
 //! 0.1 with T = 3), every direction of the three agents from their start cells, neighbours
 //! held at the others' starts, u_max = 60, nominal mode, cold start.
-//! Run: `cargo bench --bench rocp` (release). Prints median, p95, mean SCP iterations.
+//! Run: `cargo bench --bench rocp` (release). Prints p10, median, p95 of the solve time and
+//! the mean number of SCP iterations (SOCPs solved) per instance.
 
 use mitlc::dynamics::Coupling;
 use mitlc::geometry::{Dir, Grid, Hex};
@@ -119,9 +120,9 @@ impl Coupling for Paper {
 fn main() {
     let reps = 20;
     println!(
-        "| horizon N | h | instances | solves | median | p95 | mean SCP iterations | outcomes |"
+        "| horizon N | h | instances | solves | p10 | median | p95 | mean SCP iterations | outcomes |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (n, h) in [(6, (1, 2)), (12, (1, 4)), (30, (1, 10))] {
         let m = model(h);
         let mut times = Vec::new();
@@ -172,9 +173,10 @@ fn main() {
         let med = times[times.len() / 2];
         let p95 = times[(times.len() * 95 / 100).min(times.len() - 1)];
         println!(
-            "| {n} | {} | {instances} | {} | {:.3} ms | {:.3} ms | {:.1} | {feas} feasible, {inf} infeasible, {fail} failures |",
+            "| {n} | {} | {instances} | {} | {:.3} ms | {:.3} ms | {:.3} ms | {:.1} | {feas} feasible, {inf} infeasible, {fail} failures |",
             h.0 as f64 / h.1 as f64,
             times.len(),
+            times[times.len() / 10] * 1e3,
             med * 1e3,
             p95 * 1e3,
             iters as f64 / instances as f64
