@@ -209,7 +209,7 @@ fn robust_tightening_that_empties_the_terminal_ball_is_reported_with_its_numbers
     let model = threshold_model(60.0);
     let eps = model.grid.rh() / 4.0;
     let n = 12;
-    let mut rho: Vec<f64> = (0..=n).map(|k| 0.3 * k as f64).collect();
+    let mut rho: Vec<f64> = (0..=n).map(|k| 0.03 * k as f64).collect();
     rho[n] = 3.1;
     let p = build(
         &model,

@@ -202,3 +202,52 @@ fn every_rocp_error_code_has_its_explanation() {
         assert!(text.starts_with(&format!("# {code}: ")), "{path}");
     }
 }
+
+#[test]
+fn diagnostics_quote_the_binding_numbers() {
+    use mitlc::rocp::{explain_infeasible, Outcome};
+    let mut out = String::new();
+    // Lipschitz tightening that empties the corridor at the first sample (as on the paper's
+    // example, where ρ(h) exceeds r_h).
+    let model = paper_model(60.0);
+    let ag = &model.agents[0];
+    let nb = nbr_starts(&model, 0);
+    let rho: Vec<f64> = (0..=12).map(|k| 3.1 * k as f64).collect();
+    let p = build(
+        &model,
+        0,
+        ag.start,
+        ag.start_cell,
+        Dir::S,
+        0,
+        &nb,
+        Tightening::Lipschitz { rho, rho_c: 0.0 },
+    )
+    .expect("build");
+    let Outcome::Infeasible(inf) = solve(&p, &paper_coupling(0), None) else {
+        panic!("feasible")
+    };
+    let d = explain_infeasible(&model, 0, &p, &inf);
+    out.push_str(&serde_json::to_string_pretty(&d).expect("json"));
+    out.push('\n');
+    // Connectivity: the terminal ball of a2's S transition lies beyond a1's sensing radius.
+    let ag = &model.agents[1];
+    let nb = nbr_starts(&model, 1);
+    let p = build(
+        &model,
+        1,
+        ag.start,
+        ag.start_cell,
+        Dir::S,
+        0,
+        &nb,
+        Tightening::Nominal,
+    )
+    .expect("build");
+    let Outcome::Infeasible(inf) = solve(&p, &paper_coupling(1), None) else {
+        panic!("feasible")
+    };
+    let d = explain_infeasible(&model, 1, &p, &inf);
+    out.push_str(&serde_json::to_string_pretty(&d).expect("json"));
+    insta::assert_snapshot!(out);
+}

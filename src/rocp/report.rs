@@ -256,7 +256,9 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
         }
         Outcome::Infeasible(inf) => {
             let ev = match inf.evidence {
-                Evidence::EmptySet => "a tightened constraint set is empty".to_string(),
+                Evidence::EmptySet => {
+                    "a constraint set is empty, checked before solving".to_string()
+                }
                 Evidence::PrimalInfeasible => "clarabel proved the SOCP primal infeasible".into(),
                 Evidence::Slack => {
                     format!("SCP converged with dynamics slack {}", sig(inf.slack, 4))
@@ -472,12 +474,14 @@ pub fn explain_infeasible(
             if let Some(sp) = c.robustness.span {
                 d = d.with_label(sp, "robustness = lipschitz (Lemma 2)");
             }
-            d.with_note("the nominal problem (ρ ≡ 0) is not tightened; the Lipschitz bound of Lemma 2 is very conservative")
+            d.with_note("with `robustness = nominal` (ρ ≡ 0) nothing is tightened; the Lipschitz bound of Lemma 2 is very conservative (SEMANTICS §6)")
                 .with_help("use `robustness = nominal` (soundness then comes from closed-loop validation), or shorten `sample`")
         }
     };
     d.with_note(match inf.evidence {
-        Evidence::EmptySet => "evidence: a tightened constraint set is empty".to_string(),
+        Evidence::EmptySet => {
+            "evidence: a constraint set is empty, checked before solving".to_string()
+        }
         Evidence::PrimalInfeasible => {
             "evidence: clarabel proved the convex subproblem infeasible".into()
         }

@@ -278,39 +278,46 @@ pub fn chebyshev(hps: &[HalfPlane]) -> Option<([f64; 2], f64)> {
 /// Constraint sets that are empty before any solve.
 fn empty_sets(p: &Problem) -> Option<Binding> {
     let n = p.horizon;
-    if p.terminal_radius() <= 0.0 {
-        return Some(Binding::RobustTightening {
-            rho: p.rho[n],
-            at: p.t_z(),
-            margin: p.eps,
-            constraint: Tightened::Terminal,
-        });
-    }
+    // The earliest sample at which a tightened set is empty is the most telling number; at
+    // the last sample the corridor and the terminal ball are tightened by the same ρ(T_z), and
+    // the smaller of the two sets is named.
+    let mut first: Option<(usize, f64, Binding)> = None;
+    let mut offer = |k: usize, margin: f64, b: Binding| {
+        if first
+            .as_ref()
+            .is_none_or(|(k0, m0, _)| (k, margin) < (*k0, *m0))
+        {
+            first = Some((k, margin, b));
+        }
+    };
     if let Some((_, rc)) = chebyshev(&p.corridor.halfplanes) {
-        for k in 1..=n {
-            if p.rho[k] + p.backoff >= rc {
-                return Some(Binding::RobustTightening {
+        if let Some(k) = (1..=n).find(|&k| p.rho[k] + p.backoff >= rc) {
+            offer(
+                k,
+                rc,
+                Binding::RobustTightening {
                     rho: p.rho[k],
                     at: k as f64 * p.h,
                     margin: rc,
                     constraint: Tightened::Corridor,
-                });
-            }
+                },
+            );
         }
     }
-    // The terminal ball outside a connectivity ball: the distance at the last sample is at
-    // least ‖x_des − x_j‖ − (ε − ρ(T_z)).
-    for l in &p.links {
-        let d = dist(p.x_des, p.nbr_pos[l.slot]) - p.terminal_radius();
-        let r = p.link_radius(l.radius);
-        if r > 0.0 && d > r {
-            return Some(Binding::Connectivity {
-                slot: l.slot,
-                distance: d,
-                radius: r,
-                sample: n,
-            });
-        }
+    if p.terminal_radius() <= 0.0 {
+        offer(
+            n,
+            p.eps,
+            Binding::RobustTightening {
+                rho: p.rho[n],
+                at: p.t_z(),
+                margin: p.eps,
+                constraint: Tightened::Terminal,
+            },
+        );
+    }
+    if let Some((_, _, b)) = first {
+        return Some(b);
     }
     for l in &p.links {
         if p.link_radius(l.radius) <= 0.0 {
@@ -319,6 +326,20 @@ fn empty_sets(p: &Problem) -> Option<Binding> {
                 at: 0.0,
                 margin: l.radius,
                 constraint: Tightened::Connectivity { slot: l.slot },
+            });
+        }
+    }
+    // The terminal ball outside a connectivity ball: the distance at the last sample is at
+    // least ‖x_des − x_j‖ − (ε − ρ(T_z)).
+    for l in &p.links {
+        let d = dist(p.x_des, p.nbr_pos[l.slot]) - p.terminal_radius();
+        let r = p.link_radius(l.radius);
+        if d > r {
+            return Some(Binding::Connectivity {
+                slot: l.slot,
+                distance: d,
+                radius: r,
+                sample: n,
             });
         }
     }
