@@ -163,14 +163,14 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
     } else {
         0
     };
-    let lay = super::socp::Layout::new(p.horizon, inner);
+    let lay = super::socp::Layout::new(p.horizon, inner, super::socp::active_links(p));
     let _ = writeln!(
         s,
         "  SOCP per SCP step: {} variables, {} equalities, {} half-planes per sample, {} second-order cones",
         lay.nvar,
         2 * p.horizon,
         p.corridor.halfplanes.len(),
-        p.horizon * (1 + p.links.len()) + 1
+        p.horizon * (1 + lay.links.len()) + 1
     );
     let _ = writeln!(s, "  discretization: {}", disc_text(p.discretization));
     let _ = writeln!(
@@ -204,14 +204,19 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
     if let Some((c, r)) = chebyshev(&p.corridor.halfplanes) {
         let _ = writeln!(s, "      inscribed radius {} at {}", sig(r, 4), v2(c));
     }
-    for l in &p.links {
+    for (i, l) in p.links.iter().enumerate() {
         let _ = writeln!(
             s,
-            "    connectivity: slot {} (agent {}) at {}, |x - x_j| <= {}",
+            "    connectivity: slot {} (agent {}) at {}, |x - x_j| <= {}{}",
             l.slot,
             l.agent,
             v2(p.nbr_pos.get(l.slot).copied().unwrap_or([f64::NAN; 2])),
-            sig(l.radius, 4)
+            sig(l.radius, 4),
+            if lay.links.contains(&i) {
+                ""
+            } else {
+                " (implied by the corridor, not in the SOCP)"
+            }
         );
     }
     let _ = writeln!(s, "    terminal: |e_N| <= eps = {}", sig(p.eps, 4));

@@ -3,7 +3,7 @@
 
 use super::discretize::{mat_vec, rk4_step, AffineMap, Discretization, Step, INNER, M2};
 use super::problem::Problem;
-use super::socp::{assemble, Layout, Lin, Socp, SocpResult};
+use super::socp::{active_links, assemble, Layout, Lin, Socp, SocpResult};
 use crate::dynamics::Coupling;
 use crate::geometry::{HalfPlane, Side};
 use serde::Serialize;
@@ -545,7 +545,7 @@ fn max_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Core {
     let n = p.horizon;
     let model = Discrete::new(p, f);
-    let lay = Layout::new(n, model.inner_count());
+    let lay = Layout::new(n, model.inner_count(), active_links(p));
     let sc = scale(p);
     let tol_slack = 1e-6 * sc;
     let tol_defect = 1e-7 * sc;

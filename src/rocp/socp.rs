@@ -7,7 +7,9 @@
 //! 2. nonnegative: trust region `|u_k − ū_k|_∞ ≤ Δ_u`, `|x_k − x̄_k|_∞ ≤ Δ_x + w_k`, `w ≥ 0`, `s⁺, s⁻ ≥ 0`, corridor at the samples
 //!    `a·x_k ≤ b − ρ(k)` (k = 1..N), corridor at the linearized interior points of every
 //!    period `a·x_{k+j/S} − σ_k ≤ b − ρ(k+1)` and `σ ≥ 0`;
-//! 3. second-order cones: `‖u_k‖ ≤ u_max`, `‖x_k − x_j‖ ≤ r_j − ρ_c` (k = 1..N, every link),
+//! 3. second-order cones: `‖u_k‖ ≤ u_max`, `‖x_k − x_j‖ ≤ r_j − ρ_c` (k = 1..N, every link
+//!    not implied by the corridor: a link is left out when every vertex of the corridor lies
+//!    inside its ball, since x_k is in the corridor at every sample),
 //!    `‖x_N − x_des‖ ≤ ε − ρ(N)`.
 //!
 //! The pattern depends only on N, the number of half-planes and links and the midpoint flag,
@@ -33,10 +35,12 @@ pub struct Lin {
     pub inner: Vec<(M2, M2, [f64; 2])>,
 }
 
-/// Index map of the variables.
-#[derive(Clone, Copy, Debug)]
+/// Index map of the variables, and the connectivity constraints the SOCP carries.
+#[derive(Clone, Debug)]
 pub struct Layout {
     pub n: usize,
+    /// Indices into `Problem::links` of the constraints not implied by the corridor.
+    pub links: Vec<usize>,
     /// Interior corridor checks per period (0: none).
     pub inner: usize,
     pub mid: bool,
@@ -44,10 +48,11 @@ pub struct Layout {
 }
 
 impl Layout {
-    pub fn new(n: usize, inner: usize) -> Layout {
+    pub fn new(n: usize, inner: usize, links: Vec<usize>) -> Layout {
         let mid = inner > 0;
         Layout {
             n,
+            links,
             inner,
             mid,
             nvar: 9 * n + if mid { n } else { 0 },
@@ -216,7 +221,7 @@ pub fn assemble(
         cones.push(SupportedConeT::SecondOrderConeT(3));
     }
     for k in 1..=n {
-        for l in &p.links {
+        for l in lay.links.iter().filter_map(|&i| p.links.get(i)) {
             let xj = p.nbr_pos[l.slot];
             b.push(p.link_radius(l.radius));
             for c in 0..2 {
@@ -240,6 +245,48 @@ pub fn assemble(
         cones,
         nrows: row,
     }
+}
+
+/// The vertices of a bounded polygon `{a_i·x ≤ b_i}`.
+pub fn vertices(hps: &[crate::geometry::HalfPlane]) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    for i in 0..hps.len() {
+        for j in i + 1..hps.len() {
+            let (a, b) = (hps[i], hps[j]);
+            let det = a.a[0] * b.a[1] - a.a[1] * b.a[0];
+            if det.abs() < 1e-12 {
+                continue;
+            }
+            let x = [
+                (a.b * b.a[1] - b.b * a.a[1]) / det,
+                (a.a[0] * b.b - b.a[0] * a.b) / det,
+            ];
+            if hps.iter().all(|h| h.margin(x) >= -1e-9) {
+                out.push(x);
+            }
+        }
+    }
+    out
+}
+
+/// The connectivity constraints that the corridor does not imply (indices into `p.links`).
+pub fn active_links(p: &Problem) -> Vec<usize> {
+    let vs = vertices(&p.corridor.halfplanes);
+    p.links
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| {
+            let r = p.link_radius(l.radius);
+            let Some(xj) = p.nbr_pos.get(l.slot) else {
+                return true;
+            };
+            vs.len() < 3
+                || vs
+                    .iter()
+                    .any(|v| (v[0] - xj[0]).hypot(v[1] - xj[1]) > r - 1e-9 * (1.0 + r))
+        })
+        .map(|(i, _)| i)
+        .collect()
 }
 
 /// CSC from triplets with distinct positions; the order of `nzval` is by (column, row), so it
