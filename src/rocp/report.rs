@@ -79,14 +79,11 @@ pub fn binding_text(b: &Binding) -> String {
             sig(*umax, 4),
             sig(*needed, 4)
         ),
-        Binding::Corridor {
-            side,
-            margin,
-            sample,
-        } => format!(
-            "corridor: the {} side, margin {} at sample {sample}",
+        Binding::Corridor { side, margin, at } => format!(
+            "corridor: the {} side, margin {} at t = {}",
             side_name(*side),
-            sig(*margin, 4)
+            sig(*margin, 4),
+            sig(*at, 4)
         ),
         Binding::Connectivity {
             slot,
@@ -376,11 +373,7 @@ pub fn explain_infeasible(
             sig(*needed, 4)
         ))
         .with_help(format!("raise `umax` to at least {}, or lengthen `step`", sig(*needed, 4))),
-        Binding::Corridor {
-            side,
-            margin,
-            sample,
-        } => Diagnostic::error(
+        Binding::Corridor { side, margin, at } => Diagnostic::error(
             "E0541",
             format!("{tr}: the dynamics push it out of the corridor"),
         )
@@ -390,7 +383,7 @@ pub fn explain_infeasible(
             "the closest trajectory found leaves the corridor's {} side by {} at t = {}",
             side_name(*side),
             sig(-margin, 4),
-            sig(*sample as f64 * p.h, 4)
+            sig(*at, 4)
         ))
         .with_note("without the corridor constraint the transition is feasible"),
         Binding::Connectivity {

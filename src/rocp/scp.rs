@@ -40,12 +40,9 @@ pub enum Binding {
     /// (bisection to a relative 1e-4, an upper estimate).
     InputBound { needed: f64, umax: f64 },
     /// Feasible without the corridor. `margin` is the smallest (tightened) corridor margin of
-    /// the closest trajectory found (negative: outside), at `sample` on `side`.
-    Corridor {
-        side: Side,
-        margin: f64,
-        sample: usize,
-    },
+    /// the closest trajectory found (negative: outside), at time offset `at` (a sample or a
+    /// predicted midpoint) on `side`.
+    Corridor { side: Side, margin: f64, at: f64 },
     /// Feasible without connectivity to neighbour `slot`: the closest trajectory found reaches
     /// `distance` from it at `sample`, the (tightened) radius is `radius`.
     Connectivity {
@@ -892,15 +889,11 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
     no_corr.midpoints = false;
     if !p.corridor.halfplanes.is_empty() {
         if let Some(s) = feasible(&no_corr, f, last_u) {
-            let (mut side, mut margin, mut sample) = corridor_worst(p, &last_x);
+            let (mut side, mut margin, mut at) = corridor_worst(p, &model, last_u);
             if margin >= 0.0 {
-                (side, margin, sample) = corridor_worst(p, &s.states);
+                (side, margin, at) = corridor_worst(p, &model, &s.inputs);
             }
-            return Binding::Corridor {
-                side,
-                margin,
-                sample,
-            };
+            return Binding::Corridor { side, margin, at };
         }
     }
     if !p.links.is_empty() {
@@ -967,16 +960,27 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
     }
 }
 
-/// Smallest tightened corridor margin over the samples 1..=N: (side, margin, sample).
-fn corridor_worst(p: &Problem, xs: &[[f64; 2]]) -> (Side, f64, usize) {
-    let mut best = (Side::Back, f64::INFINITY, 0);
-    for (k, x) in xs.iter().enumerate().skip(1) {
-        for hp in &p.corridor.halfplanes {
-            let m = p.corridor_rhs(hp.b, k) - hp.a[0] * x[0] - hp.a[1] * x[1];
-            if m < best.1 {
-                best = (hp.side, m, k);
+/// Smallest tightened corridor margin of the prediction under `us`, over the samples 1..=N and
+/// (with midpoints) the predicted midpoints: (side, margin, time offset).
+fn corridor_worst(p: &Problem, model: &Discrete, us: &[[f64; 2]]) -> (Side, f64, f64) {
+    let mut best = (Side::Back, f64::INFINITY, 0.0);
+    let mut x = p.x0;
+    for (k, u) in us.iter().enumerate() {
+        let s = model.step(x, *u);
+        let mut pts: Vec<([f64; 2], f64)> = Vec::new();
+        if p.midpoints {
+            pts.extend(s.inner.iter().map(|i| (i.x, (k as f64 + 0.5) * p.h)));
+        }
+        pts.push((s.x, (k + 1) as f64 * p.h));
+        for (y, t) in pts {
+            for hp in &p.corridor.halfplanes {
+                let m = p.corridor_rhs(hp.b, k + 1) - hp.a[0] * y[0] - hp.a[1] * y[1];
+                if m < best.1 {
+                    best = (hp.side, m, t);
+                }
             }
         }
+        x = s.x;
     }
     best
 }
