@@ -251,3 +251,35 @@ fn diagnostics_quote_the_binding_numbers() {
     out.push_str(&serde_json::to_string_pretty(&d).expect("json"));
     insta::assert_snapshot!(out);
 }
+
+#[test]
+fn outcomes_and_closed_loops_serialize() {
+    let model = paper_model(60.0);
+    let ag = &model.agents[2];
+    let nb = nbr_starts(&model, 2);
+    let p = build(
+        &model,
+        2,
+        ag.start,
+        ag.start_cell,
+        Dir::N,
+        0,
+        &nb,
+        Tightening::Nominal,
+    )
+    .expect("build");
+    let f = paper_coupling(2);
+    let o = solve(&p, &f, None);
+    let v = serde_json::to_value(&o).expect("outcome");
+    assert_eq!(v["outcome"], "feasible");
+    let nb2 = nb.clone();
+    let cl = mitlc::rocp::closed_loop(&p, &f, &move |_t| nb2.clone(), 10);
+    let v = serde_json::to_value(&cl).expect("closed loop");
+    assert_eq!(v["end"]["end"], "completed");
+    let mut q = p.clone();
+    q.rho = (0..=12).map(|k| k as f64).collect();
+    let v = serde_json::to_value(solve(&q, &f, None)).expect("infeasible");
+    assert_eq!(v["outcome"], "infeasible");
+    assert_eq!(v["binding"]["kind"], "robust_tightening");
+    assert_eq!(v["binding"]["constraint"]["kind"], "corridor");
+}
