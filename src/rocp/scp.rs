@@ -789,7 +789,7 @@ pub fn solve(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Outcom
         });
     }
     match run(p, f, warm) {
-        Core::Feasible(s) => checked(p, f, s),
+        Core::Feasible(s) => checked(p, s),
         Core::Failure { status, iterations } => Outcome::SolverFailure { status, iterations },
         Core::Infeasible {
             last_u,
@@ -807,8 +807,7 @@ pub fn solve(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Outcom
 
 /// A feasible SCP result whose nonlinear prediction violates a constraint by more than the
 /// tolerance is reported as a solver failure, never as feasible.
-fn checked(p: &Problem, f: &dyn Coupling, s: Solution) -> Outcome {
-    let _ = f;
+fn checked(p: &Problem, s: Solution) -> Outcome {
     let v = violation(p, &s.states, &s.inputs);
     if v > 1e-6 * scale(p) {
         return Outcome::SolverFailure {
@@ -867,7 +866,7 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
             let mut conn = p.clone();
             conn.rho_c = 0.0;
             if p.rho_c > 0.0 && !p.links.is_empty() && feasible(&conn, f, last_u).is_some() {
-                let (slot, radius) = connectivity_worst(p, &last_x);
+                let (slot, radius) = connectivity_worst(p);
                 return Binding::RobustTightening {
                     rho: p.rho_c,
                     at: 0.0,
@@ -1003,7 +1002,7 @@ fn connectivity_violation(p: &Problem, xs: &[[f64; 2]]) -> (usize, f64, f64, usi
 }
 
 /// The link with the smallest radius: (slot, radius).
-fn connectivity_worst(p: &Problem, _xs: &[[f64; 2]]) -> (usize, f64) {
+fn connectivity_worst(p: &Problem) -> (usize, f64) {
     p.links
         .iter()
         .map(|l| (l.slot, l.radius))
