@@ -79,14 +79,11 @@ pub fn binding_text(b: &Binding) -> String {
             sig(*umax, 4),
             sig(*needed, 4)
         ),
-        Binding::Corridor {
-            side,
-            margin,
-            sample,
-        } => format!(
-            "corridor: the {} side, margin {} at sample {sample}",
+        Binding::Corridor { side, margin, at } => format!(
+            "corridor: the {} side, margin {} at t = {}",
             side_name(*side),
-            sig(*margin, 4)
+            sig(*margin, 4),
+            sig(*at, 4)
         ),
         Binding::Connectivity {
             slot,
@@ -163,14 +160,14 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
     } else {
         0
     };
-    let lay = super::socp::Layout::new(p.horizon, inner);
+    let lay = super::socp::Layout::new(p.horizon, inner, super::socp::active_links(p));
     let _ = writeln!(
         s,
         "  SOCP per SCP step: {} variables, {} equalities, {} half-planes per sample, {} second-order cones",
         lay.nvar,
         2 * p.horizon,
         p.corridor.halfplanes.len(),
-        p.horizon * (1 + p.links.len()) + 1
+        p.horizon * (1 + lay.links.len()) + 1
     );
     let _ = writeln!(s, "  discretization: {}", disc_text(p.discretization));
     let _ = writeln!(
@@ -204,14 +201,19 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
     if let Some((c, r)) = chebyshev(&p.corridor.halfplanes) {
         let _ = writeln!(s, "      inscribed radius {} at {}", sig(r, 4), v2(c));
     }
-    for l in &p.links {
+    for (i, l) in p.links.iter().enumerate() {
         let _ = writeln!(
             s,
-            "    connectivity: slot {} (agent {}) at {}, |x - x_j| <= {}",
+            "    connectivity: slot {} (agent {}) at {}, |x - x_j| <= {}{}",
             l.slot,
             l.agent,
             v2(p.nbr_pos.get(l.slot).copied().unwrap_or([f64::NAN; 2])),
-            sig(l.radius, 4)
+            sig(l.radius, 4),
+            if lay.links.contains(&i) {
+                ""
+            } else {
+                " (implied by the corridor, not in the SOCP)"
+            }
         );
     }
     let _ = writeln!(s, "    terminal: |e_N| <= eps = {}", sig(p.eps, 4));
@@ -256,7 +258,9 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
         }
         Outcome::Infeasible(inf) => {
             let ev = match inf.evidence {
-                Evidence::EmptySet => "a tightened constraint set is empty".to_string(),
+                Evidence::EmptySet => {
+                    "a constraint set is empty, checked before solving".to_string()
+                }
                 Evidence::PrimalInfeasible => "clarabel proved the SOCP primal infeasible".into(),
                 Evidence::Slack => {
                     format!("SCP converged with dynamics slack {}", sig(inf.slack, 4))
@@ -369,11 +373,7 @@ pub fn explain_infeasible(
             sig(*needed, 4)
         ))
         .with_help(format!("raise `umax` to at least {}, or lengthen `step`", sig(*needed, 4))),
-        Binding::Corridor {
-            side,
-            margin,
-            sample,
-        } => Diagnostic::error(
+        Binding::Corridor { side, margin, at } => Diagnostic::error(
             "E0541",
             format!("{tr}: the dynamics push it out of the corridor"),
         )
@@ -383,7 +383,7 @@ pub fn explain_infeasible(
             "the closest trajectory found leaves the corridor's {} side by {} at t = {}",
             side_name(*side),
             sig(-margin, 4),
-            sig(*sample as f64 * p.h, 4)
+            sig(*at, 4)
         ))
         .with_note("without the corridor constraint the transition is feasible"),
         Binding::Connectivity {
@@ -472,12 +472,14 @@ pub fn explain_infeasible(
             if let Some(sp) = c.robustness.span {
                 d = d.with_label(sp, "robustness = lipschitz (Lemma 2)");
             }
-            d.with_note("the nominal problem (ρ ≡ 0) is not tightened; the Lipschitz bound of Lemma 2 is very conservative")
+            d.with_note("with `robustness = nominal` (ρ ≡ 0) nothing is tightened; the Lipschitz bound of Lemma 2 is very conservative (SEMANTICS §6)")
                 .with_help("use `robustness = nominal` (soundness then comes from closed-loop validation), or shorten `sample`")
         }
     };
     d.with_note(match inf.evidence {
-        Evidence::EmptySet => "evidence: a tightened constraint set is empty".to_string(),
+        Evidence::EmptySet => {
+            "evidence: a constraint set is empty, checked before solving".to_string()
+        }
         Evidence::PrimalInfeasible => {
             "evidence: clarabel proved the convex subproblem infeasible".into()
         }

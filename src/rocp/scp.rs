@@ -3,7 +3,7 @@
 
 use super::discretize::{mat_vec, rk4_step, AffineMap, Discretization, Step, INNER, M2};
 use super::problem::Problem;
-use super::socp::{assemble, Layout, Lin, Socp, SocpResult};
+use super::socp::{active_links, assemble, Layout, Lin, Socp, SocpResult};
 use crate::dynamics::Coupling;
 use crate::geometry::{HalfPlane, Side};
 use serde::Serialize;
@@ -40,12 +40,9 @@ pub enum Binding {
     /// (bisection to a relative 1e-4, an upper estimate).
     InputBound { needed: f64, umax: f64 },
     /// Feasible without the corridor. `margin` is the smallest (tightened) corridor margin of
-    /// the closest trajectory found (negative: outside), at `sample` on `side`.
-    Corridor {
-        side: Side,
-        margin: f64,
-        sample: usize,
-    },
+    /// the closest trajectory found (negative: outside), at time offset `at` (a sample or a
+    /// predicted midpoint) on `side`.
+    Corridor { side: Side, margin: f64, at: f64 },
     /// Feasible without connectivity to neighbour `slot`: the closest trajectory found reaches
     /// `distance` from it at `sample`, the (tightened) radius is `radius`.
     Connectivity {
@@ -278,39 +275,46 @@ pub fn chebyshev(hps: &[HalfPlane]) -> Option<([f64; 2], f64)> {
 /// Constraint sets that are empty before any solve.
 fn empty_sets(p: &Problem) -> Option<Binding> {
     let n = p.horizon;
-    if p.terminal_radius() <= 0.0 {
-        return Some(Binding::RobustTightening {
-            rho: p.rho[n],
-            at: p.t_z(),
-            margin: p.eps,
-            constraint: Tightened::Terminal,
-        });
-    }
+    // The earliest sample at which a tightened set is empty is the most telling number; at
+    // the last sample the corridor and the terminal ball are tightened by the same ρ(T_z), and
+    // the smaller of the two sets is named.
+    let mut first: Option<(usize, f64, Binding)> = None;
+    let mut offer = |k: usize, margin: f64, b: Binding| {
+        if first
+            .as_ref()
+            .is_none_or(|(k0, m0, _)| (k, margin) < (*k0, *m0))
+        {
+            first = Some((k, margin, b));
+        }
+    };
     if let Some((_, rc)) = chebyshev(&p.corridor.halfplanes) {
-        for k in 1..=n {
-            if p.rho[k] + p.backoff >= rc {
-                return Some(Binding::RobustTightening {
+        if let Some(k) = (1..=n).find(|&k| p.rho[k] + p.backoff >= rc) {
+            offer(
+                k,
+                rc,
+                Binding::RobustTightening {
                     rho: p.rho[k],
                     at: k as f64 * p.h,
                     margin: rc,
                     constraint: Tightened::Corridor,
-                });
-            }
+                },
+            );
         }
     }
-    // The terminal ball outside a connectivity ball: the distance at the last sample is at
-    // least ‖x_des − x_j‖ − (ε − ρ(T_z)).
-    for l in &p.links {
-        let d = dist(p.x_des, p.nbr_pos[l.slot]) - p.terminal_radius();
-        let r = p.link_radius(l.radius);
-        if r > 0.0 && d > r {
-            return Some(Binding::Connectivity {
-                slot: l.slot,
-                distance: d,
-                radius: r,
-                sample: n,
-            });
-        }
+    if p.terminal_radius() <= 0.0 {
+        offer(
+            n,
+            p.eps,
+            Binding::RobustTightening {
+                rho: p.rho[n],
+                at: p.t_z(),
+                margin: p.eps,
+                constraint: Tightened::Terminal,
+            },
+        );
+    }
+    if let Some((_, _, b)) = first {
+        return Some(b);
     }
     for l in &p.links {
         if p.link_radius(l.radius) <= 0.0 {
@@ -319,6 +323,20 @@ fn empty_sets(p: &Problem) -> Option<Binding> {
                 at: 0.0,
                 margin: l.radius,
                 constraint: Tightened::Connectivity { slot: l.slot },
+            });
+        }
+    }
+    // The terminal ball outside a connectivity ball: the distance at the last sample is at
+    // least ‖x_des − x_j‖ − (ε − ρ(T_z)).
+    for l in &p.links {
+        let d = dist(p.x_des, p.nbr_pos[l.slot]) - p.terminal_radius();
+        let r = p.link_radius(l.radius);
+        if d > r {
+            return Some(Binding::Connectivity {
+                slot: l.slot,
+                distance: d,
+                radius: r,
+                sample: n,
             });
         }
     }
@@ -524,7 +542,7 @@ fn max_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Core {
     let n = p.horizon;
     let model = Discrete::new(p, f);
-    let lay = Layout::new(n, model.inner_count());
+    let lay = Layout::new(n, model.inner_count(), active_links(p));
     let sc = scale(p);
     let tol_slack = 1e-6 * sc;
     let tol_defect = 1e-7 * sc;
@@ -771,7 +789,7 @@ pub fn solve(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Outcom
         });
     }
     match run(p, f, warm) {
-        Core::Feasible(s) => checked(p, f, s),
+        Core::Feasible(s) => checked(p, s),
         Core::Failure { status, iterations } => Outcome::SolverFailure { status, iterations },
         Core::Infeasible {
             last_u,
@@ -789,8 +807,7 @@ pub fn solve(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Outcom
 
 /// A feasible SCP result whose nonlinear prediction violates a constraint by more than the
 /// tolerance is reported as a solver failure, never as feasible.
-fn checked(p: &Problem, f: &dyn Coupling, s: Solution) -> Outcome {
-    let _ = f;
+fn checked(p: &Problem, s: Solution) -> Outcome {
     let v = violation(p, &s.states, &s.inputs);
     if v > 1e-6 * scale(p) {
         return Outcome::SolverFailure {
@@ -849,7 +866,7 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
             let mut conn = p.clone();
             conn.rho_c = 0.0;
             if p.rho_c > 0.0 && !p.links.is_empty() && feasible(&conn, f, last_u).is_some() {
-                let (slot, radius) = connectivity_worst(p, &last_x);
+                let (slot, radius) = connectivity_worst(p);
                 return Binding::RobustTightening {
                     rho: p.rho_c,
                     at: 0.0,
@@ -871,15 +888,11 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
     no_corr.midpoints = false;
     if !p.corridor.halfplanes.is_empty() {
         if let Some(s) = feasible(&no_corr, f, last_u) {
-            let (mut side, mut margin, mut sample) = corridor_worst(p, &last_x);
+            let (mut side, mut margin, mut at) = corridor_worst(p, &model, last_u);
             if margin >= 0.0 {
-                (side, margin, sample) = corridor_worst(p, &s.states);
+                (side, margin, at) = corridor_worst(p, &model, &s.inputs);
             }
-            return Binding::Corridor {
-                side,
-                margin,
-                sample,
-            };
+            return Binding::Corridor { side, margin, at };
         }
     }
     if !p.links.is_empty() {
@@ -946,16 +959,27 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
     }
 }
 
-/// Smallest tightened corridor margin over the samples 1..=N: (side, margin, sample).
-fn corridor_worst(p: &Problem, xs: &[[f64; 2]]) -> (Side, f64, usize) {
-    let mut best = (Side::Back, f64::INFINITY, 0);
-    for (k, x) in xs.iter().enumerate().skip(1) {
-        for hp in &p.corridor.halfplanes {
-            let m = p.corridor_rhs(hp.b, k) - hp.a[0] * x[0] - hp.a[1] * x[1];
-            if m < best.1 {
-                best = (hp.side, m, k);
+/// Smallest tightened corridor margin of the prediction under `us`, over the samples 1..=N and
+/// (with midpoints) the predicted midpoints: (side, margin, time offset).
+fn corridor_worst(p: &Problem, model: &Discrete, us: &[[f64; 2]]) -> (Side, f64, f64) {
+    let mut best = (Side::Back, f64::INFINITY, 0.0);
+    let mut x = p.x0;
+    for (k, u) in us.iter().enumerate() {
+        let s = model.step(x, *u);
+        let mut pts: Vec<([f64; 2], f64)> = Vec::new();
+        if p.midpoints {
+            pts.extend(s.inner.iter().map(|i| (i.x, (k as f64 + 0.5) * p.h)));
+        }
+        pts.push((s.x, (k + 1) as f64 * p.h));
+        for (y, t) in pts {
+            for hp in &p.corridor.halfplanes {
+                let m = p.corridor_rhs(hp.b, k + 1) - hp.a[0] * y[0] - hp.a[1] * y[1];
+                if m < best.1 {
+                    best = (hp.side, m, t);
+                }
             }
         }
+        x = s.x;
     }
     best
 }
@@ -978,7 +1002,7 @@ fn connectivity_violation(p: &Problem, xs: &[[f64; 2]]) -> (usize, f64, f64, usi
 }
 
 /// The link with the smallest radius: (slot, radius).
-fn connectivity_worst(p: &Problem, _xs: &[[f64; 2]]) -> (usize, f64) {
+fn connectivity_worst(p: &Problem) -> (usize, f64) {
     p.links
         .iter()
         .map(|l| (l.slot, l.radius))
