@@ -110,6 +110,11 @@ pub struct Controller {
     pub p: Setting<[f64; 2]>,
     /// Terminal radius ε, 0 < ε < r_h.
     pub terminal: Setting<f64>,
+    /// Constraint back-off δ ≥ 0 (a length, < ε): every state constraint of the ROCP's
+    /// prediction (corridor, connectivity, terminal ball) is tightened by δ, so that the true
+    /// closed loop, disturbed by the neighbours' motion and the inter-sample excursions, still
+    /// meets the untightened constraints. Default 1e-2 · R.
+    pub backoff: Setting<f64>,
     pub robustness: Setting<Robustness>,
     pub solver: SolverSettings,
 }

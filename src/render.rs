@@ -27,6 +27,28 @@ fn clamp(source: &str, span: crate::span::Span) -> std::ops::Range<usize> {
 }
 
 fn render_one(name: &str, source: &str, d: &Diagnostic, color: bool, out: &mut Vec<u8>) {
+    if d.primary.is_none() && d.secondary.is_empty() {
+        // Nothing to point at: ariadne would print the header alone, so the notes and the help
+        // are laid out here in its style.
+        let kind = match d.severity {
+            Severity::Error => "Error",
+            Severity::Warning => "Warning",
+        };
+        let mut s = format!("[{}] {}: {}\n", d.code, kind, d.message);
+        let numbered = d.notes.len() > 1;
+        for (i, n) in d.notes.iter().enumerate() {
+            if numbered {
+                s.push_str(&format!("    Note {}: {}\n", i + 1, n));
+            } else {
+                s.push_str(&format!("    Note: {n}\n"));
+            }
+        }
+        if let Some(h) = &d.help {
+            s.push_str(&format!("    Help: {h}\n"));
+        }
+        out.extend_from_slice(s.as_bytes());
+        return;
+    }
     let kind = match d.severity {
         Severity::Error => ReportKind::Error,
         Severity::Warning => ReportKind::Warning,
@@ -75,6 +97,19 @@ fn render_one(name: &str, source: &str, d: &Diagnostic, color: bool, out: &mut V
 mod tests {
     use super::*;
     use crate::span::Span;
+
+    #[test]
+    fn a_diagnostic_without_a_place_keeps_its_notes_and_help() {
+        let d = Diagnostic::error("E0652", "validation failed")
+            .with_note("first")
+            .with_note("second")
+            .with_help("raise the limit");
+        let text = render("t.mitlsys", "", &[d], false);
+        assert_eq!(
+            text,
+            "[E0652] Error: validation failed\n    Note 1: first\n    Note 2: second\n    Help: raise the limit\n"
+        );
+    }
 
     #[test]
     fn renders_code_labels_notes_and_help_with_byte_offsets() {

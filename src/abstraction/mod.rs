@@ -320,6 +320,36 @@ impl<'a> Abstraction<'a> {
         }
     }
 
+    /// Replaces the answer for `key` by one decided elsewhere (for example by the ROCP, when
+    /// the search runs on an optimistic oracle and only the transitions of candidate plans are
+    /// decided for real: see `synth`). The statistics count it as a decision of its verdict.
+    pub fn record(&mut self, key: &TransitionKey, mut result: TransitionResult) {
+        if let Some(old) = self.table.remove(key) {
+            // Undo the count of the answer it replaces.
+            self.stats.decided = self.stats.decided.saturating_sub(1);
+            match old.result.verdict {
+                Verdict::Enabled { .. } => {
+                    self.stats.enabled = self.stats.enabled.saturating_sub(1)
+                }
+                Verdict::Blocked { .. } => {
+                    self.stats.blocked = self.stats.blocked.saturating_sub(1)
+                }
+                Verdict::SolverFailure { .. } => {
+                    self.stats.solver_failures = self.stats.solver_failures.saturating_sub(1)
+                }
+                Verdict::Invalidated { .. } => {}
+            }
+        }
+        self.count(&mut result);
+        self.table.insert(
+            key.clone(),
+            Entry {
+                result,
+                fresh: false,
+            },
+        );
+    }
+
     /// Every decided transition, sorted by key (for diagnostics and reports).
     pub fn entries(&self) -> Vec<(&TransitionKey, &TransitionResult)> {
         let mut v: Vec<_> = self.table.iter().map(|(k, e)| (k, &e.result)).collect();

@@ -19,8 +19,9 @@ const MAX_COORD_IN_SIDES: f64 = 1e7;
 
 const WORKSPACE_KEYS: [&str; 2] = ["bounds", "hex_side"];
 const TIMING_KEYS: [&str; 2] = ["step", "sample"];
-const CONTROLLER_KEYS: [&str; 10] = [
+const CONTROLLER_KEYS: [&str; 11] = [
     "Q",
+    "backoff",
     "R",
     "P",
     "terminal",
@@ -58,12 +59,14 @@ fn builtin_controller(rh: f64) -> Controller {
         r: default([1.0, 1.0]),
         p: default([1.0, 1.0]),
         terminal: default(rh / 4.0),
+        // 1e-2 · R (r_h = √3/2 · R).
+        backoff: default(rh / 3f64.sqrt() * 2.0 * 1e-2),
         robustness: default(Robustness::Nominal),
         solver: SolverSettings {
             tol_feas: default(1e-8),
             tol_gap: default(1e-8),
             max_iter: default(200),
-            scp_max_iter: default(30),
+            scp_max_iter: default(100),
             scp_tol: default(1e-6),
         },
     }
@@ -649,6 +652,19 @@ impl<'a> Checker<'a> {
                         }
                     }
                 }
+                "backoff" => {
+                    if let Some(v) = self.entry_const(e).map(CVal::to_f64) {
+                        if v >= 0.0 && v.is_finite() {
+                            c.backoff = set(v, s);
+                        } else {
+                            self.err(
+                                Diagnostic::error("E0337", "the back-off `backoff` must be zero or positive")
+                                    .at(e.value.span(), format!("is {v}"))
+                                    .with_help("`backoff = 0.01` is a small safety margin; `0` imposes the constraints exactly"),
+                            );
+                        }
+                    }
+                }
                 "robustness" => match &e.value {
                     Value::Word(w) if w.name == "nominal" => {
                         c.robustness = set(Robustness::Nominal, s)
@@ -681,6 +697,34 @@ impl<'a> Checker<'a> {
                     }
                 }
             }
+        }
+        if c.backoff.value >= c.terminal.value
+            && (c.backoff.span.is_some() || c.terminal.span.is_some())
+        {
+            let mut d = Diagnostic::error(
+                "E0338",
+                "the back-off leaves no terminal set: it must be smaller than the terminal radius",
+            )
+            .with_note(format!(
+                "the ROCP's terminal ball has radius ε − backoff = {} − {} ≤ 0",
+                c.terminal.value, c.backoff.value
+            ))
+            .with_help("lower `backoff` or raise `terminal`");
+            if let Some(bs) = c.backoff.span {
+                d = d.at(bs, format!("backoff = {}", c.backoff.value));
+                if let Some(ts) = c.terminal.span {
+                    d = d.with_label(ts, format!("terminal = {}", c.terminal.value));
+                }
+            } else if let Some(ts) = c.terminal.span {
+                d = d.at(
+                    ts,
+                    format!(
+                        "terminal = {} ≤ backoff = {}",
+                        c.terminal.value, c.backoff.value
+                    ),
+                );
+            }
+            self.err(d);
         }
         c
     }

@@ -26,7 +26,9 @@ fn paper_example_model() {
     assert_eq!(cells, [Hex::new(0, 5), Hex::new(-4, -2), Hex::new(5, -6)]);
     assert_eq!(m.agents[0].neighbours, [1, 2]);
     assert_eq!(m.agents[1].neighbours, [0, 2]);
-    assert_eq!(m.timing.samples_per_step, 12);
+    assert_eq!(m.timing.samples_per_step, 24);
+    assert_eq!(m.agents[0].controller.terminal.value, 0.4);
+    assert_eq!(m.agents[0].controller.backoff.value, 0.15);
     let f = &m.agents[0].dynamics.coupling;
     assert_eq!(f.ty, Ty::Vec2);
     // -2x + a2 + a3 - sin(x - a2)^2: ((((-2 * x) + a2) + a3) - (sin(x - a2))^2)
@@ -38,7 +40,7 @@ fn paper_example_model() {
         panic!("{lhs:?}")
     };
     assert_eq!(a3.kind, DynKind::Neighbour(1));
-    assert_eq!(m.agents[0].controller.terminal.value, m.grid.rh() / 4.0);
+    assert!(m.agents[0].controller.terminal.value < m.grid.rh());
     assert_eq!(
         m.agents[0].controller.q.span,
         Some(m.agents[0].controller.q.span.unwrap())
@@ -124,7 +126,7 @@ fn settings_carry_their_spans_and_defaults() {
     assert_eq!(&src[s.start..s.end], "R = diag(2, 3);");
     assert_eq!(a.solver.max_iter.value, 50);
     assert_eq!(a.q.span, None);
-    assert_eq!(a.solver.scp_max_iter.value, 30);
+    assert_eq!(a.solver.scp_max_iter.value, 100);
     assert_eq!(m.limits.max_states.value, 10);
     assert_eq!(m.limits.max_cells.value, 1_000_000);
 }

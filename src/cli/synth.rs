@@ -1,12 +1,140 @@
-//! `mitlc synth` (stub).
+//! `mitlc synth FILE`: check, lower, abstract, search, execute and validate; print the plan
+//! (stdout) or why there is none (stderr). Exit 0 with a validated plan, 1 when there is no
+//! plan (invalid spec, no accepting run, a limit reached), 2 on usage, I/O or internal errors.
+
+use mitlc::check;
+use mitlc::diag::{self, Diagnostic};
+use mitlc::render;
+use mitlc::synth::{self, SynthOptions, SynthOutcome};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Text,
+    Json,
+}
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Input file.
-    pub file: Option<std::path::PathBuf>,
+    /// The spec (`.mitlsys`).
+    pub file: PathBuf,
+    /// Output format: text tables, or the whole plan as JSON (schema in docs/plan-json.md).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+    /// Also write a picture of the plan (workspace, labelled cells, trajectories) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    /// No progress display.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Print the wall-clock time of each stage on stderr (not deterministic).
+    #[arg(long)]
+    pub timings: bool,
+    /// Override `limits { max_states }`.
+    #[arg(long)]
+    pub max_states: Option<u64>,
+    /// Override `limits { max_seconds }`.
+    #[arg(long)]
+    pub max_seconds: Option<f64>,
+    /// Override `limits { max_validation_retries }`.
+    #[arg(long)]
+    pub max_validation_retries: Option<u32>,
 }
 
-pub fn run(_args: &Args) -> i32 {
-    eprintln!("mitlc synth: not built yet");
-    2
+const INTERNAL: [&str; 3] = ["E0600", "E0650", "E0651"];
+
+pub fn run(args: &Args) -> i32 {
+    let color = std::io::stderr().is_terminal();
+    let name = args.file.display().to_string();
+    let src = match std::fs::read_to_string(&args.file) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("mitlc synth: cannot read `{name}`: {e}");
+            return 2;
+        }
+    };
+    let out = check::check(&src);
+    if !out.diagnostics.is_empty() {
+        eprint!("{}", render::render(&name, &src, &out.diagnostics, color));
+    }
+    let Some(model) = out.model else {
+        return 1;
+    };
+    if diag::has_errors(&out.diagnostics) {
+        return 1;
+    }
+    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_message("deciding transitions (ROCPs)");
+        b
+    });
+    let progress = |n: u64| {
+        if let Some(b) = &bar {
+            b.set_position(n);
+            b.tick();
+        }
+    };
+    let opts = SynthOptions {
+        max_states: args.max_states,
+        max_seconds: args.max_seconds,
+        max_validation_retries: args.max_validation_retries,
+    };
+    let res = synth::synth(&model, &opts, &progress);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    if args.timings {
+        let t = &res.timings;
+        eprintln!(
+            "timings: tba {:.3} s, compile {:.3} s, search (with ROCPs) {:.3} s, validation {:.3} s, total {:.3} s",
+            t.tba, t.compile, t.search, t.validation, t.total
+        );
+        let s = &res.stats;
+        eprintln!(
+            "counts: {} ROCPs solved, {} cache hits, {} blocked, {} solver failures, {} product states, {} rounds",
+            s.rocps_solved, s.cache_hits, s.blocked, s.solver_failures, s.product_states, s.rounds
+        );
+    }
+    let fail = |diags: &[Diagnostic]| {
+        eprint!("{}", render::render(&name, &src, diags, color));
+        if diags.iter().any(|d| INTERNAL.contains(&d.code)) {
+            2
+        } else {
+            1
+        }
+    };
+    match &res.outcome {
+        SynthOutcome::Validated {
+            plan,
+            validation,
+            invalidated,
+        } => {
+            let report =
+                synth::report::plan_report(&model, plan, validation, invalidated, &res.stats);
+            match args.format {
+                Format::Text => {
+                    print!("{}", mitlc::emit::text(&model, plan));
+                    print!("{}", synth::report::validation_text(&report, &res.stats));
+                }
+                Format::Json => print!("{}", report.to_json()),
+            }
+            if let Some(path) = &args.svg {
+                let svg = mitlc::emit::svg(&model, plan, &validation.trajectories);
+                if let Err(e) = std::fs::write(path, svg) {
+                    eprintln!("mitlc synth: cannot write `{}`: {e}", path.display());
+                    return 2;
+                }
+            }
+            0
+        }
+        SynthOutcome::NoPlan { outcome, .. } => {
+            let d = outcome
+                .diagnostic(&model)
+                .unwrap_or_else(|| Diagnostic::error("E0600", "internal: no plan and no reason"));
+            fail(&[d])
+        }
+        SynthOutcome::Limit { diagnostic } => fail(std::slice::from_ref(diagnostic)),
+        SynthOutcome::Error { diagnostics } => fail(diagnostics),
+    }
 }

@@ -99,7 +99,7 @@ pub struct Problem {
     /// A back-off added to every state-constraint tightening in the prediction (corridor,
     /// connectivity, terminal), so that the finer integration of the closed loop, which differs
     /// from the prediction by the discretization error, still meets the untightened
-    /// constraints, and the excursions between the checked points stay inside. Default `1e-3 · R`.
+    /// constraints, and the excursions between the checked points stay inside. Default `1e-2 · R` (1e-3 · R left the inter-sample bulge of the paper example's strong drift outside the corridor by up to 2e-3 · R).
     pub backoff: f64,
 }
 
@@ -349,7 +349,7 @@ pub fn build(
         },
         discretization: Discretization::Rk4 { substeps: 4 },
         midpoints: true,
-        backoff: 1e-3 * grid.side(),
+        backoff: ag.controller.backoff.value,
     };
     p.validate()?;
     Ok(p)

@@ -3,9 +3,17 @@
 //!
 //! 1. Each task is lowered to its TBA (`mitl::lower`).
 //! 2. Each agent's coupling term is compiled (`dynamics::Compiled`).
-//! 3. The abstraction decides transitions lazily with the ROCP ([`RocpOracle`]), memoized by
-//!    (agent, cell, direction, neighbours' cells), in parallel.
-//! 4. The product is searched for the preferred accepting lasso (`search::search_erased`).
+//! 3. The product is searched for the preferred accepting lasso (`search::search_erased`) over
+//!    an *optimistic* abstraction: every move between adjacent cells is assumed enabled until
+//!    the ROCP has decided it.
+//! 4. The transitions of the candidate plan, each in its context (agent, cell, direction,
+//!    neighbours' cells), are decided by the ROCP ([`RocpOracle`]), in parallel, memoized. A
+//!    transition the ROCP blocks is recorded in the abstraction and the search runs again
+//!    (counterexample-guided refinement). Because the preference order of plans is total and
+//!    the optimistic abstraction contains the true one, the first candidate whose transitions
+//!    are all enabled is exactly the preferred plan of the ROCP abstraction, and "no plan" of
+//!    the optimistic abstraction is "no plan" of the true one: the refinement changes only how
+//!    many ROCPs are solved, never the answer.
 //! 5. The plan is executed in closed-loop simulation of the true coupled dynamics
 //!    (`validate::validate`, with [`RocpController`]); a transition that fails is blocked in its
 //!    context and the search runs again, at most `max_validation_retries` times.
@@ -13,17 +21,22 @@
 //! No I/O: progress goes through a callback, the result is a value.
 
 mod oracle;
+pub mod report;
 
-pub use oracle::{RocpController, RocpOracle};
+pub use oracle::{OptimisticOracle, RocpController, RocpOracle};
 
-use crate::abstraction::{Abstraction, TransitionKey};
+use crate::abstraction::{Abstraction, TransitionKey, TransitionOracle, TransitionResult};
 use crate::diag::Diagnostic;
 use crate::dynamics::{Compiled, Coupling};
 use crate::mitl::{self, Tba, TbaLimits};
 use crate::model::Model;
-use crate::search::{self, AgentAutomaton, Interned, Plan, SearchLimits, SearchOutcome, TrueAutomaton};
+use crate::search::{
+    self, AgentAutomaton, Interned, Plan, SearchLimits, SearchOutcome, TrueAutomaton,
+};
 use crate::validate::{self, CellRun, Validation};
+use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// Command-line overrides of the spec's limits.
@@ -46,8 +59,10 @@ pub struct SynthStats {
     pub solver_failures: u64,
     /// Product states created by the search, over all rounds.
     pub product_states: u64,
-    /// Search rounds (1 + transitions blocked after a failed validation).
+    /// Search rounds: candidate plans found (refinements by the ROCP and by validation).
     pub rounds: u32,
+    /// Rounds that ended in a failed closed-loop validation.
+    pub validation_failures: u32,
     /// TBA sizes, per agent with a task.
     pub tba_locations: Vec<usize>,
 }
@@ -90,6 +105,8 @@ pub enum SynthOutcome {
 
 pub struct SynthResult {
     pub outcome: SynthOutcome,
+    /// Every transition the ROCP decided, with its verdict (for reports and explanations).
+    pub decided: BTreeMap<TransitionKey, TransitionResult>,
     pub stats: SynthStats,
     pub timings: Timings,
 }
@@ -101,6 +118,7 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
     let mut timings = Timings::default();
     let err = |diagnostics: Vec<Diagnostic>, stats: SynthStats, timings: Timings| SynthResult {
         outcome: SynthOutcome::Error { diagnostics },
+        decided: BTreeMap::new(),
         stats,
         timings,
     };
@@ -143,8 +161,14 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
         match Compiled::try_new(&ag.dynamics.coupling, ag.neighbours.len()) {
             Ok(c) => compiled.push(c),
             Err(e) => diags.push(
-                Diagnostic::error("E0650", format!("internal: the dynamics of `{}` cannot be compiled: {e:?}", ag.name))
-                    .at(ag.dynamics.span, "these dynamics"),
+                Diagnostic::error(
+                    "E0650",
+                    format!(
+                        "internal: the dynamics of `{}` cannot be compiled: {e:?}",
+                        ag.name
+                    ),
+                )
+                .at(ag.dynamics.span, "these dynamics"),
             ),
         }
     }
@@ -154,9 +178,12 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
     }
     let couplings: Vec<&dyn Coupling> = compiled.iter().map(|c| c as &dyn Coupling).collect();
 
-    // 3-5. Search, validate, block, repeat.
+    // 3-5. Search the optimistic abstraction, decide the candidate's transitions by the ROCP,
+    // refine, validate, repeat.
     let oracle = RocpOracle::new(model, &compiled);
-    let mut abs = Abstraction::new(&oracle, &model.grid).with_progress(progress);
+    let optimistic = OptimisticOracle { model };
+    let mut abs = Abstraction::new(&optimistic, &model.grid);
+    let mut decided: BTreeMap<TransitionKey, TransitionResult> = BTreeMap::new();
     let mut limits = SearchLimits::from_model(model);
     if let Some(s) = opts.max_states {
         limits.max_states = s;
@@ -173,6 +200,11 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
     let mut t_valid = 0.0;
     let outcome = loop {
         stats.rounds += 1;
+        // What is left of the limits after the earlier rounds.
+        let round_limits = SearchLimits {
+            max_states: limits.max_states.saturating_sub(stats.product_states),
+            max_seconds: limits.max_seconds - t_start.elapsed().as_secs_f64(),
+        };
         let t0 = Instant::now();
         let automata: Vec<Box<dyn AgentAutomaton + '_>> = tbas
             .iter()
@@ -183,100 +215,186 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
                 }
             })
             .collect();
-        let found = search::search_erased(model, automata, &mut abs, &limits);
-        t_search += t0.elapsed().as_secs_f64();
+        let found = if round_limits.max_seconds <= 0.0 {
+            Ok(SearchOutcome::LimitReached {
+                which: search::Limit::Seconds,
+                explored: stats.product_states,
+            })
+        } else {
+            search::search_erased(model, automata, &mut abs, &round_limits)
+        };
         let found = match found {
             Ok(f) => f,
-            Err(d) => break SynthOutcome::Error { diagnostics: vec![d] },
+            Err(d) => {
+                t_search += t0.elapsed().as_secs_f64();
+                break SynthOutcome::Error {
+                    diagnostics: vec![d],
+                };
+            }
         };
-        match found {
-            SearchOutcome::Plan(plan) => {
-                stats.product_states += plan.stats.explored;
-                let t0 = Instant::now();
-                let runs: Vec<CellRun> = plan
-                    .agents
-                    .iter()
-                    .map(|r| CellRun { cells: r.cells.clone(), loop_start: r.loop_start })
-                    .collect();
-                let holds = |i: usize, w: &crate::mitl::word::LassoWord| match &model.agents[i].task {
-                    Some(t) => mitl::eval::holds(&t.formula, w),
-                    None => true,
+        let plan = match found {
+            SearchOutcome::Plan(plan) => plan,
+            SearchOutcome::NoPlan { explored, reason } => {
+                t_search += t0.elapsed().as_secs_f64();
+                stats.product_states += explored;
+                break SynthOutcome::NoPlan {
+                    outcome: SearchOutcome::NoPlan { explored, reason },
+                    invalidated,
                 };
-                let v = validate::validate(model, &couplings, &controller, &runs, &holds, &validate::Options::default());
-                t_valid += t0.elapsed().as_secs_f64();
-                if v.passed() {
-                    break SynthOutcome::Validated { plan: Box::new(plan), validation: Box::new(v), invalidated };
-                }
-                let Some(f) = &v.failure else {
-                    // Every check passed but a task is false on the executed word: the TBA and
-                    // the evaluator disagree. That is a bug of ours, never the user's.
-                    let bad: Vec<String> = v
-                        .verdicts
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, x)| **x == Some(false))
-                        .map(|(i, _)| model.agents[i].name.clone())
-                        .collect();
-                    break SynthOutcome::Error {
-                        diagnostics: vec![Diagnostic::error(
-                            "E0651",
-                            format!("internal: the plan's word violates the task of {} although the automaton accepts it", bad.join(", ")),
-                        )
-                        .with_note("the TBA contract (docs/tba-contract.md) is broken; please report this spec")],
-                    };
-                };
-                let comp = search::components(model)
-                    .into_iter()
-                    .find(|c| c.contains(&f.agent))
-                    .unwrap_or_default();
-                let Some(dir) = f.dir else {
-                    break SynthOutcome::Error {
-                        diagnostics: vec![Diagnostic::error("E0651", "internal: the plan's moves are not between adjacent cells")],
-                    };
-                };
-                let key = TransitionKey {
-                    agent: f.agent,
-                    cell: f.cell,
-                    dir,
-                    context: f.context.clone(),
-                    initial: f.step == 0 && search::initial_differs(model, &comp),
-                };
-                let reason = oracle::failure_text(model, f);
-                abs.block(&key, reason.clone());
-                invalidated.push(Invalidated { transition: key, reason });
-                if invalidated.len() as u32 > retries {
-                    let d = Diagnostic::error(
-                        "E0652",
-                        format!("closed-loop validation failed {} times; the limit is {}", invalidated.len(), retries),
-                    )
-                    .with_note(format!("last failure: {}", invalidated.last().map(|x| x.reason.as_str()).unwrap_or("")))
-                    .with_help("raise `max_validation_retries` in `limits`, or use `robustness = lipschitz` for transitions that hold by construction");
-                    let d = match model.limits.max_validation_retries.span {
-                        Some(s) => d.at(s, "this limit"),
-                        None => d,
-                    };
-                    break SynthOutcome::Limit { diagnostic: d };
-                }
             }
-            other @ SearchOutcome::NoPlan { .. } => {
-                if let SearchOutcome::NoPlan { explored, .. } = &other {
-                    stats.product_states += explored;
-                }
-                break SynthOutcome::NoPlan { outcome: other, invalidated };
-            }
-            other @ SearchOutcome::LimitReached { .. } => {
-                let d = other.diagnostic(model).unwrap_or_else(|| Diagnostic::error("E0602", "search limit reached"));
+            SearchOutcome::LimitReached { which, explored } => {
+                t_search += t0.elapsed().as_secs_f64();
+                stats.product_states += explored;
+                let other = SearchOutcome::LimitReached {
+                    which,
+                    explored: stats.product_states,
+                };
+                let d = other
+                    .diagnostic(model)
+                    .unwrap_or_else(|| Diagnostic::error("E0603", "search limit reached"));
                 break SynthOutcome::Limit { diagnostic: d };
             }
+        };
+        stats.product_states += plan.stats.explored;
+        // Decide the candidate's transitions by the ROCP, in parallel, in a fixed order.
+        let mut keys: Vec<TransitionKey> = Vec::new();
+        for run in &plan.agents {
+            for mu in 0..run.cells.len() {
+                if let Some(k) = search::transition_key(&plan, model, run.agent, mu) {
+                    keys.push(k);
+                }
+            }
+        }
+        keys.sort();
+        keys.dedup();
+        let (known, todo): (Vec<TransitionKey>, Vec<TransitionKey>) =
+            keys.into_iter().partition(|k| decided.contains_key(k));
+        stats.cache_hits += known.len() as u64;
+        let results: Vec<TransitionResult> = todo.par_iter().map(|k| oracle.decide(k)).collect();
+        let mut refined = false;
+        for (k, r) in todo.into_iter().zip(results) {
+            stats.rocps_solved += 1;
+            match r.verdict {
+                crate::abstraction::Verdict::Enabled { .. } => {}
+                crate::abstraction::Verdict::SolverFailure { .. } => stats.solver_failures += 1,
+                _ => stats.blocked += 1,
+            }
+            if !r.enabled {
+                abs.record(&k, r.clone());
+                refined = true;
+            }
+            decided.insert(k, r);
+        }
+        progress(stats.rocps_solved);
+        t_search += t0.elapsed().as_secs_f64();
+        if refined {
+            continue;
+        }
+        // Every transition of the candidate is enabled: execute it.
+        let t0 = Instant::now();
+        let runs: Vec<CellRun> = plan
+            .agents
+            .iter()
+            .map(|r| CellRun {
+                cells: r.cells.clone(),
+                loop_start: r.loop_start,
+            })
+            .collect();
+        let holds = |i: usize, w: &crate::mitl::word::LassoWord| match &model.agents[i].task {
+            Some(t) => mitl::eval::holds(&t.formula, w),
+            None => true,
+        };
+        let v = validate::validate(
+            model,
+            &couplings,
+            &controller,
+            &runs,
+            &holds,
+            &validate::Options::default(),
+        );
+        t_valid += t0.elapsed().as_secs_f64();
+        if v.passed() {
+            // Report the ROCP abstraction, not the optimistic one the search ran on.
+            let mut plan = plan;
+            plan.stats.abstraction = crate::abstraction::AbstractionStats {
+                decided: stats.rocps_solved,
+                cache_hits: stats.cache_hits,
+                enabled: stats.rocps_solved - stats.blocked - stats.solver_failures,
+                blocked: stats.blocked,
+                solver_failures: stats.solver_failures,
+                invalidated: invalidated.len() as u64,
+            };
+            break SynthOutcome::Validated {
+                plan: Box::new(plan),
+                validation: Box::new(v),
+                invalidated,
+            };
+        }
+        stats.validation_failures += 1;
+        let Some(f) = &v.failure else {
+            // Every check passed but a task is false on the executed word: the TBA and
+            // the evaluator disagree. That is a bug of ours, never the user's.
+            let bad: Vec<String> = v
+                .verdicts
+                .iter()
+                .enumerate()
+                .filter(|(_, x)| **x == Some(false))
+                .map(|(i, _)| model.agents[i].name.clone())
+                .collect();
+            break SynthOutcome::Error {
+                diagnostics: vec![Diagnostic::error(
+                    "E0651",
+                    format!("internal: the plan's word violates the task of {} although the automaton accepts it", bad.join(", ")),
+                )
+                .with_note("the TBA contract (docs/tba-contract.md) is broken; please report this spec")],
+            };
+        };
+        let comp = search::components(model)
+            .into_iter()
+            .find(|c| c.contains(&f.agent))
+            .unwrap_or_default();
+        let Some(dir) = f.dir else {
+            break SynthOutcome::Error {
+                diagnostics: vec![Diagnostic::error(
+                    "E0651",
+                    "internal: the plan's moves are not between adjacent cells",
+                )],
+            };
+        };
+        let key = TransitionKey {
+            agent: f.agent,
+            cell: f.cell,
+            dir,
+            context: f.context.clone(),
+            initial: f.step == 0 && search::initial_differs(model, &comp),
+        };
+        let reason = oracle::failure_text(model, f);
+        abs.block(&key, reason.clone());
+        invalidated.push(Invalidated {
+            transition: key,
+            reason,
+        });
+        if invalidated.len() as u32 > retries {
+            let d = Diagnostic::error(
+                "E0652",
+                format!("closed-loop validation failed {} times; the limit is {}", invalidated.len(), retries),
+            )
+            .with_note(format!("last failure: {}", invalidated.last().map(|x| x.reason.as_str()).unwrap_or("")))
+            .with_help("raise `max_validation_retries` in `limits`, or use `robustness = lipschitz` for transitions that hold by construction");
+            let d = match model.limits.max_validation_retries.span {
+                Some(s) => d.at(s, "this limit"),
+                None => d,
+            };
+            break SynthOutcome::Limit { diagnostic: d };
         }
     };
-    let a = abs.stats();
-    stats.rocps_solved = a.decided;
-    stats.cache_hits = a.cache_hits;
-    stats.blocked = a.blocked;
-    stats.solver_failures = a.solver_failures;
     timings.search = t_search;
     timings.validation = t_valid;
     timings.total = t_start.elapsed().as_secs_f64();
-    SynthResult { outcome, stats, timings }
+    SynthResult {
+        outcome,
+        decided,
+        stats,
+        timings,
+    }
 }

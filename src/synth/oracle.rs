@@ -30,7 +30,16 @@ impl<'m> RocpOracle<'m> {
 
 /// The tightening of `agent`'s ROCP for the transition from `cell` in `dir` with its
 /// neighbours in `context`, from position `x0`, at sample `z`.
-pub fn tightening(model: &Model, compiled: &[Compiled], agent: usize, cell: Hex, dir: crate::geometry::Dir, context: &[Hex], x0: [f64; 2], z: u32) -> Result<Tightening, String> {
+pub fn tightening(
+    model: &Model,
+    compiled: &[Compiled],
+    agent: usize,
+    cell: Hex,
+    dir: crate::geometry::Dir,
+    context: &[Hex],
+    x0: [f64; 2],
+    z: u32,
+) -> Result<Tightening, String> {
     let ag = &model.agents[agent];
     match ag.controller.robustness.value {
         Robustness::Nominal => Ok(Tightening::Nominal),
@@ -42,9 +51,21 @@ pub fn tightening(model: &Model, compiled: &[Compiled], agent: usize, cell: Hex,
             let target = model.grid.center(cell.step(dir));
             let e0 = ((x0[0] - target[0]).powi(2) + (x0[1] - target[1]).powi(2)).sqrt();
             let rho = (0..=(m - z))
-                .map(|s| dynamics::rho(f64::from(s) * h, &b, ag.neighbours.len(), model.grid.side(), e0, ag.umax))
+                .map(|s| {
+                    dynamics::rho(
+                        f64::from(s) * h,
+                        &b,
+                        ag.neighbours.len(),
+                        model.grid.side(),
+                        e0,
+                        ag.umax,
+                    )
+                })
                 .collect();
-            Ok(Tightening::Lipschitz { rho, rho_c: dynamics::rho_connectivity(model.grid.side()) })
+            Ok(Tightening::Lipschitz {
+                rho,
+                rho_c: dynamics::rho_connectivity(model.grid.side()),
+            })
         }
     }
 }
@@ -52,19 +73,85 @@ pub fn tightening(model: &Model, compiled: &[Compiled], agent: usize, cell: Hex,
 fn start_positions(model: &Model, key: &TransitionKey) -> ([f64; 2], Vec<[f64; 2]>) {
     let ag = &model.agents[key.agent];
     if key.initial {
-        (ag.start, ag.neighbours.iter().map(|&j| model.agents[j].start).collect())
+        (
+            ag.start,
+            ag.neighbours
+                .iter()
+                .map(|&j| model.agents[j].start)
+                .collect(),
+        )
     } else {
-        (model.grid.center(key.cell), key.context.iter().map(|c| model.grid.center(*c)).collect())
+        (
+            model.grid.center(key.cell),
+            key.context.iter().map(|c| model.grid.center(*c)).collect(),
+        )
+    }
+}
+
+/// A transition whose start configuration already violates connectivity with a neighbour (the
+/// agent at its start point, the neighbours at theirs: cell centres, or the start positions for
+/// `k = 0`) is blocked by every closed loop, whatever the input: the first simulated state is
+/// already out of range. Checked before any ROCP is built, by both oracles, so that they agree.
+fn disconnected_start(model: &Model, key: &TransitionKey) -> Option<String> {
+    let (x0, nbrs) = start_positions(model, key);
+    let ag = &model.agents[key.agent];
+    for (slot, (&j, xj)) in ag.neighbours.iter().zip(&nbrs).enumerate() {
+        let r = ag.sensing.min(model.agents[j].sensing);
+        let d = (x0[0] - xj[0]).hypot(x0[1] - xj[1]);
+        if d > r + crate::validate::POS_TOL {
+            let _ = slot;
+            return Some(format!(
+                "the transition starts disconnected from `{}`: distance {d:.4} > sensing radius {r}",
+                model.agents[j].name
+            ));
+        }
+    }
+    None
+}
+
+/// The optimistic abstraction the search runs on before the ROCP has decided a transition:
+/// every move to an adjacent cell of W is enabled unless its start configuration is
+/// disconnected (which the ROCP oracle blocks too). It contains the ROCP abstraction.
+pub struct OptimisticOracle<'m> {
+    pub model: &'m Model,
+}
+
+impl TransitionOracle for OptimisticOracle<'_> {
+    fn decide(&self, key: &TransitionKey) -> TransitionResult {
+        let g = &self.model.grid;
+        if !g.contains(key.cell) || !g.contains(key.target()) {
+            return TransitionResult::blocked("target outside the workspace");
+        }
+        match disconnected_start(self.model, key) {
+            Some(why) => TransitionResult::blocked(why),
+            None => TransitionResult::enabled(0.0),
+        }
     }
 }
 
 impl TransitionOracle for RocpOracle<'_> {
     fn decide(&self, key: &TransitionKey) -> TransitionResult {
         let model = self.model;
+        if let Some(why) = disconnected_start(model, key) {
+            return TransitionResult::blocked(why);
+        }
         let (x0, nbrs) = start_positions(model, key);
-        let tight = match tightening(model, self.compiled, key.agent, key.cell, key.dir, &key.context, x0, 0) {
+        let tight = match tightening(
+            model,
+            self.compiled,
+            key.agent,
+            key.cell,
+            key.dir,
+            &key.context,
+            x0,
+            0,
+        ) {
             Ok(t) => t,
-            Err(e) => return TransitionResult::blocked(format!("no sound bounds for the robust tightening: {e}")),
+            Err(e) => {
+                return TransitionResult::blocked(format!(
+                    "no sound bounds for the robust tightening: {e}"
+                ))
+            }
         };
         let p = match rocp::build(model, key.agent, x0, key.cell, key.dir, 0, &nbrs, tight) {
             Ok(p) => p,
@@ -72,71 +159,72 @@ impl TransitionOracle for RocpOracle<'_> {
         };
         let f: &dyn Coupling = &self.compiled[key.agent];
         match rocp::solve(&p, f, None) {
-            Outcome::Feasible(sol) => match simulate_open_loop(&p, f, &sol.inputs, &sol.states) {
-                Check::Ok => TransitionResult::enabled(sol.cost),
-                Check::Departs => {
+            Outcome::Feasible(sol) => match simulate_open_loop(&p, f, &sol.inputs) {
+                Ok(()) => TransitionResult::enabled(sol.cost),
+                Err(open_loop) => {
+                    // The open-loop inputs do not survive the finer integration: the sampled
+                    // feedback (a solve at every sample) may still make it.
                     let cl = rocp::closed_loop(&p, f, &|_| nbrs.clone(), 10);
                     if cl.ok(crate::validate::POS_TOL) {
                         TransitionResult::enabled(sol.cost)
                     } else {
-                        TransitionResult::blocked(format!("the closed loop fails: {:?}", cl.end))
+                        TransitionResult::blocked(format!(
+                            "{open_loop}, and the sampled-data closed loop does not recover"
+                        ))
                     }
                 }
-                Check::Violates(why) => TransitionResult::blocked(why),
             },
-            Outcome::Infeasible(inf) => TransitionResult::blocked(rocp::report::binding_text(&inf.binding)),
+            Outcome::Infeasible(inf) => {
+                TransitionResult::blocked(rocp::report::binding_text(&inf.binding))
+            }
             Outcome::SolverFailure { status, .. } => TransitionResult::solver_failure(status),
         }
     }
 }
 
-enum Check {
-    Ok,
-    Departs,
-    Violates(String),
-}
-
-/// Integrates the true dynamics under the planned inputs (neighbours static) and checks the
-/// constraints at every RK4 step and the terminal set at the end.
-fn simulate_open_loop(p: &Problem, f: &dyn Coupling, inputs: &[[f64; 2]], pred: &[[f64; 2]]) -> Check {
+/// Integrates the true dynamics under the planned inputs (neighbours static, RK4 at h/10) and
+/// checks the corridor and connectivity at every step and the terminal set at the end. The
+/// verdict is the simulation's, not the prediction's.
+fn simulate_open_loop(p: &Problem, f: &dyn Coupling, inputs: &[[f64; 2]]) -> Result<(), String> {
     let sub = 10;
     let dt = p.h / f64::from(sub);
     let mut x = p.x0;
-    let mut departs = false;
     let tol = crate::validate::POS_TOL;
-    for (k, u) in inputs.iter().enumerate() {
+    for u in inputs {
         for _ in 0..sub {
             x = dynamics::rk4_single_const(f, x, *u, &p.nbr_pos, dt);
             if !(x[0].is_finite() && x[1].is_finite()) {
-                return Check::Violates("the simulated state is not finite".into());
+                return Err("the simulated state is not finite".into());
             }
             let (m, side) = p.corridor.margin(x);
             if m < -tol {
-                return Check::Violates(format!("the simulated state leaves the corridor ({} side) by {:.3e}", rocp::report::side_name(side), -m));
+                return Err(format!(
+                    "the simulated state leaves the corridor ({} side) by {:.3e}",
+                    rocp::report::side_name(side),
+                    -m
+                ));
             }
             for l in &p.links {
                 if let Some(xj) = p.nbr_pos.get(l.slot) {
                     let d = (x[0] - xj[0]).hypot(x[1] - xj[1]);
                     if d > l.radius + tol {
-                        return Check::Violates(format!("the simulated state loses connectivity with neighbour {} ({d:.4} > {:.4})", l.slot, l.radius));
+                        return Err(format!(
+                            "the simulated state loses connectivity with neighbour slot {} ({d:.4} > {:.4})",
+                            l.slot, l.radius
+                        ));
                     }
                 }
             }
         }
-        if let Some(xp) = pred.get(k + 1) {
-            if (x[0] - xp[0]).hypot(x[1] - xp[1]) > 1e-6 {
-                departs = true;
-            }
-        }
     }
     let e = (x[0] - p.x_des[0]).hypot(x[1] - p.x_des[1]);
-    if departs {
-        return Check::Departs;
-    }
     if e > p.eps + tol {
-        return Check::Violates(format!("the simulated state ends {e:.4} from the target centre, outside ε = {}", p.eps));
+        return Err(format!(
+            "the simulated state ends {e:.4} from the target centre, outside ε = {}",
+            p.eps
+        ));
     }
-    Check::Ok
+    Ok(())
 }
 
 /// The ROCP as the sampled-data controller of validation: at each sample, the
@@ -150,7 +238,11 @@ pub struct RocpController<'m> {
 
 impl<'m> RocpController<'m> {
     pub fn new(model: &'m Model, compiled: &'m [Compiled]) -> RocpController<'m> {
-        RocpController { model, compiled, warm: Mutex::new(HashMap::new()) }
+        RocpController {
+            model,
+            compiled,
+            warm: Mutex::new(HashMap::new()),
+        }
     }
 }
 
@@ -158,13 +250,27 @@ impl Controller for RocpController<'_> {
     fn first_input(&self, r: &ControlRequest<'_>) -> Result<[f64; 2], String> {
         let model = self.model;
         let context: Vec<Hex> = r.nbr_pos.iter().map(|p| model.grid.hex_at(*p)).collect();
-        let tight = tightening(model, self.compiled, r.agent, r.cell, r.dir, &context, r.x, r.z)?;
-        let p = rocp::build(model, r.agent, r.x, r.cell, r.dir, r.z, r.nbr_pos, tight).map_err(|d| d.message)?;
-        let mut warm = self.warm.lock().map_err(|_| "internal: controller state poisoned".to_string())?;
+        let tight = tightening(
+            model,
+            self.compiled,
+            r.agent,
+            r.cell,
+            r.dir,
+            &context,
+            r.x,
+            r.z,
+        )?;
+        let p = rocp::build(model, r.agent, r.x, r.cell, r.dir, r.z, r.nbr_pos, tight)
+            .map_err(|d| d.message)?;
+        let mut warm = self
+            .warm
+            .lock()
+            .map_err(|_| "internal: controller state poisoned".to_string())?;
         let guess: Option<Vec<[f64; 2]>> = if r.z == 0 {
             None
         } else {
-            warm.get(&r.agent).and_then(|w| (w.len() == p.horizon + 1).then(|| w[1..].to_vec()))
+            warm.get(&r.agent)
+                .and_then(|w| (w.len() == p.horizon + 1).then(|| w[1..].to_vec()))
         };
         match rocp::solve(&p, &self.compiled[r.agent], guess.as_deref()) {
             Outcome::Feasible(sol) => {
@@ -172,8 +278,14 @@ impl Controller for RocpController<'_> {
                 warm.insert(r.agent, sol.inputs);
                 Ok(u)
             }
-            Outcome::Infeasible(inf) => Err(format!("ROCP infeasible at sample {}: {}", r.z, rocp::report::binding_text(&inf.binding))),
-            Outcome::SolverFailure { status, .. } => Err(format!("solver failure at sample {}: {status}", r.z)),
+            Outcome::Infeasible(inf) => Err(format!(
+                "ROCP infeasible at sample {}: {}",
+                r.z,
+                rocp::report::binding_text(&inf.binding)
+            )),
+            Outcome::SolverFailure { status, .. } => {
+                Err(format!("solver failure at sample {}: {status}", r.z))
+            }
         }
     }
 }
@@ -182,17 +294,39 @@ impl Controller for RocpController<'_> {
 pub fn failure_text(model: &Model, f: &Failure) -> String {
     let name = |i: usize| model.agents.get(i).map(|a| a.name.as_str()).unwrap_or("?");
     let what = match &f.kind {
-        FailureKind::Corridor { side, margin } => format!("left the corridor ({} side) by {:.3e}", rocp::report::side_name(*side), -margin),
-        FailureKind::Connectivity { other, distance, radius } => format!("lost connectivity with `{}` ({distance:.4} > {radius})", name(*other)),
-        FailureKind::InputBound { norm, umax } => format!("needed ‖u‖ = {norm:.4} > u_max = {umax}"),
+        FailureKind::Corridor { side, margin } => format!(
+            "left the corridor ({} side) by {:.3e}",
+            rocp::report::side_name(*side),
+            -margin
+        ),
+        FailureKind::Connectivity {
+            other,
+            distance,
+            radius,
+        } => format!(
+            "lost connectivity with `{}` ({distance:.4} > {radius})",
+            name(*other)
+        ),
+        FailureKind::InputBound { norm, umax } => {
+            format!("needed ‖u‖ = {norm:.4} > u_max = {umax}")
+        }
         FailureKind::WrongCell { expected, actual } => match actual {
             Some(a) => format!("ended in cell {a}, not {expected}"),
             None => format!("ended outside every cell, not in {expected}"),
         },
-        FailureKind::Terminal { distance, eps } => format!("ended {distance:.4} from the target centre, outside ε = {eps}"),
+        FailureKind::Terminal { distance, eps } => {
+            format!("ended {distance:.4} from the target centre, outside ε = {eps}")
+        }
         FailureKind::Controller { message } => message.clone(),
-        FailureKind::NotAdjacent { from, to } => format!("planned a move from {from} to the non-adjacent {to}"),
+        FailureKind::NotAdjacent { from, to } => {
+            format!("planned a move from {from} to the non-adjacent {to}")
+        }
         FailureKind::NonFinite => "the simulated state is not finite".into(),
     };
-    format!("agent `{}` at step {} (t = {:.3}): {what}", name(f.agent), f.step, f.time)
+    format!(
+        "agent `{}` at step {} (t = {:.3}): {what}",
+        name(f.agent),
+        f.step,
+        f.time
+    )
 }

@@ -27,7 +27,7 @@ syn match   mitlsysLogical      "&&\|||\|->\|!\|¬\|∧\|∨\|→"
 syn keyword mitlsysItem         let workspace timing controller limits region agent
 " Settings: the keywords always, the other keys only before `=`
 syn keyword mitlsysSetting      start sensing umax label dynamics task
-syn match   mitlsysSetting      "\<\%(bounds\|hex_side\|step\|sample\|Q\|R\|P\|terminal\|robustness\|tol_feas\|tol_gap\|max_iter\|scp_max_iter\|scp_tol\|max_states\|max_seconds\|max_validation_retries\|max_formula_size\|max_tba_locations\|max_cells\)\>\ze\s*="
+syn match   mitlsysSetting      "\<\%(bounds\|hex_side\|step\|sample\|Q\|R\|P\|terminal\|backoff\|robustness\|tol_feas\|tol_gap\|max_iter\|scp_max_iter\|scp_tol\|max_states\|max_seconds\|max_validation_retries\|max_formula_size\|max_tba_locations\|max_cells\)\>\ze\s*="
 " Region shapes
 syn keyword mitlsysShape        cells box disk polygon center radius
 " Values
