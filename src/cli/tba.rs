@@ -1,12 +1,230 @@
-//! `mitlc tba` (stub).
+//! `mitlc tba`: lower a task (from a spec file) or a formula (from the command line) to a timed
+//! Büchi automaton and print it.
+
+use mitlc::diag::Diagnostic;
+use mitlc::mitl::formula::Formula;
+use mitlc::mitl::{export, lower, Tba, TbaLimits};
+use mitlc::rational::{self, Q};
+use std::time::Instant;
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Emit {
+    Text,
+    Dot,
+    Json,
+    Uppaal,
+}
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Input file.
+    /// Input `.mitlsys` file (lowers the task of each agent, or of `--agent`).
     pub file: Option<std::path::PathBuf>,
+    /// Only this agent's task (FILE mode).
+    #[arg(long)]
+    pub agent: Option<String>,
+    /// Lower this formula instead of a file; its propositions are its atoms, sorted.
+    #[arg(long, conflicts_with = "file")]
+    pub formula: Option<String>,
+    /// Transition time T for `--formula` (a decimal or `a/b`; default 1).
+    #[arg(long, requires = "formula")]
+    pub step: Option<String>,
+    /// Output form of the automaton (default `text`).
+    #[arg(long, value_enum)]
+    pub emit: Option<Emit>,
+    /// Print locations, edges, clocks and build time (to stdout when `--emit` is not given,
+    /// else to stderr).
+    #[arg(long)]
+    pub stats: bool,
 }
 
-pub fn run(_args: &Args) -> i32 {
-    eprintln!("mitlc tba: not built yet");
-    2
+fn parse_q(s: &str) -> Option<Q> {
+    match s.split_once('/') {
+        Some((n, d)) => {
+            let n = rational::parse_decimal(n.trim())?;
+            let d = rational::parse_decimal(d.trim())?;
+            rational::div(&n, &d)
+        }
+        None => rational::parse_decimal(s.trim()),
+    }
+}
+
+struct Job {
+    agent: Option<String>,
+    formula: Formula,
+    props: Vec<String>,
+    step: Q,
+    limits: TbaLimits,
+}
+
+fn print_diags(name: &str, src: &str, diags: &[Diagnostic]) {
+    eprint!("{}", mitlc::render::render(name, src, diags, false));
+}
+
+pub fn run(args: &Args) -> i32 {
+    let (name, src, jobs) = match (&args.file, &args.formula) {
+        (None, None) => {
+            eprintln!("mitlc tba: give a FILE or --formula \"...\"");
+            return 2;
+        }
+        (Some(_), Some(_)) => {
+            eprintln!("mitlc tba: give either a FILE or --formula, not both");
+            return 2;
+        }
+        (None, Some(text)) => {
+            let step = match &args.step {
+                None => rational::q(1),
+                Some(s) => match parse_q(s) {
+                    Some(q) if q > rational::q(0) => q,
+                    _ => {
+                        eprintln!("mitlc tba: --step must be a positive number, got `{s}`");
+                        return 2;
+                    }
+                },
+            };
+            let formula = match mitlc::syntax::parse_formula(text) {
+                Ok(f) => f,
+                Err(d) => {
+                    print_diags("<formula>", text, &d);
+                    return 1;
+                }
+            };
+            let mut props: Vec<String> = formula.props().iter().map(|(p, _)| p.to_string()).collect();
+            props.sort();
+            props.dedup();
+            let job = Job { agent: None, formula, props, step, limits: TbaLimits::default() };
+            ("<formula>".to_string(), text.clone(), vec![job])
+        }
+        (Some(path), None) => {
+            let src = match std::fs::read_to_string(path) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("mitlc tba: cannot read {}: {e}", path.display());
+                    return 2;
+                }
+            };
+            let name = path.display().to_string();
+            let out = mitlc::check::check(&src);
+            let Some(model) = out.model else {
+                print_diags(&name, &src, &out.diagnostics);
+                return 1;
+            };
+            let limits = TbaLimits {
+                max_locations: model.limits.max_tba_locations.value,
+                max_formula_size: model.limits.max_formula_size.value,
+            };
+            let mut jobs = Vec::new();
+            for a in &model.agents {
+                if args.agent.as_ref().is_some_and(|n| n != &a.name) {
+                    continue;
+                }
+                if let Some(t) = &a.task {
+                    jobs.push(Job {
+                        agent: Some(a.name.clone()),
+                        formula: t.formula.clone(),
+                        props: a.props.iter().map(|p| p.name.clone()).collect(),
+                        step: model.timing.step,
+                        limits: limits.clone(),
+                    });
+                }
+            }
+            if let Some(n) = &args.agent {
+                if !model.agents.iter().any(|a| &a.name == n) {
+                    let names: Vec<&str> = model.agents.iter().map(|a| a.name.as_str()).collect();
+                    eprintln!("mitlc tba: no agent `{n}` (agents: {})", names.join(", "));
+                    return 2;
+                }
+            }
+            if jobs.is_empty() {
+                eprintln!("mitlc tba: no task to lower");
+                return 1;
+            }
+            (name, src, jobs)
+        }
+    };
+
+    let mut built: Vec<(Option<String>, Tba, std::time::Duration)> = Vec::new();
+    let mut failed = false;
+    for j in jobs {
+        let t0 = Instant::now();
+        match lower(&j.formula, &j.props, &j.step, &j.limits) {
+            Ok(t) => built.push((j.agent, t, t0.elapsed())),
+            Err(d) => {
+                print_diags(&name, &src, &[d]);
+                failed = true;
+            }
+        }
+    }
+    let emit = args.emit.or(if args.stats { None } else { Some(Emit::Text) });
+    if let Some(emit) = emit {
+        let mut out = String::new();
+        match emit {
+            Emit::Json => {
+                let items: Vec<String> = built
+                    .iter()
+                    .map(|(a, t, _)| {
+                        let body = export::json(t);
+                        match a {
+                            Some(a) => format!(
+                                "{{\"agent\": {}, \"automaton\": {}}}",
+                                serde_json::to_string(a).unwrap_or_default(),
+                                body
+                            ),
+                            None => body,
+                        }
+                    })
+                    .collect();
+                if built.len() == 1 && built[0].0.is_none() {
+                    out.push_str(&items[0]);
+                } else {
+                    out.push('[');
+                    out.push_str(&items.join(",\n"));
+                    out.push(']');
+                }
+                out.push('\n');
+            }
+            _ => {
+                if emit == Emit::Uppaal && built.len() > 1 {
+                    eprintln!("mitlc tba: UPPAAL output holds one automaton; choose one with --agent");
+                    return 2;
+                }
+                for (a, t, _) in &built {
+                    if let (Some(a), true) = (a, emit != Emit::Uppaal) {
+                        out.push_str(&format!("// agent {a}\n"));
+                    }
+                    out.push_str(&match emit {
+                        Emit::Text => export::text(t),
+                        Emit::Dot => export::dot(t),
+                        _ => export::uppaal(t),
+                    });
+                }
+            }
+        }
+        print!("{out}");
+    }
+    if args.stats {
+        let mut s = String::new();
+        for (a, t, dt) in &built {
+            let st = export::stats(t);
+            s.push_str(&format!(
+                "{}locations {}, edges {}, clocks {}, acceptance sets {}, delta {}, build time {:.3} ms\n",
+                a.as_ref().map(|a| format!("agent {a}: ")).unwrap_or_default(),
+                st.locations,
+                st.edges,
+                st.clocks,
+                st.acceptance_sets,
+                st.delta,
+                dt.as_secs_f64() * 1e3
+            ));
+        }
+        if args.emit.is_some() {
+            eprint!("{s}");
+        } else {
+            print!("{s}");
+        }
+    }
+    if failed {
+        1
+    } else {
+        0
+    }
 }

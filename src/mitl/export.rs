@@ -45,8 +45,13 @@ fn atoms(tba: &Tba, g: &ClockGuard) -> Vec<(String, &'static str, u32, String)> 
 fn guard_text(tba: &Tba, gs: &[ClockGuard]) -> String {
     let parts: Vec<String> = gs
         .iter()
-        .flat_map(|g| atoms(tba, g))
-        .map(|(c, op, _, v)| format!("{c} {op} {v}"))
+        .flat_map(|g| {
+            if g.hi == Some(g.lo) {
+                vec![format!("{} == {}", clock_name(g.clock), value(tba, g.lo))]
+            } else {
+                atoms(tba, g).into_iter().map(|(c, op, _, v)| format!("{c} {op} {v}")).collect()
+            }
+        })
         .collect();
     if parts.is_empty() {
         "true".into()
@@ -172,14 +177,14 @@ pub fn dot(tba: &Tba) -> String {
     }
     for (l, loc) in tba.locations.iter().enumerate() {
         for e in &tba.cores[loc.core as usize].edges {
-            let mut label = letter_text(tba, e);
+            let mut parts = vec![dot_escape(&letter_text(tba, e))];
             if !e.guard.is_empty() {
-                label.push_str(&format!("\\n{}", guard_text(tba, &e.guard)));
+                parts.push(dot_escape(&guard_text(tba, &e.guard)));
             }
             if !e.resets.is_empty() {
-                label.push_str(&format!("\\nreset {}", resets_text(e)));
+                parts.push(format!("reset {}", dot_escape(&resets_text(e))));
             }
-            let _ = writeln!(s, "  l{l} -> l{} [label=\"{}\"];", e.target, dot_escape(&label));
+            let _ = writeln!(s, "  l{l} -> l{} [label=\"{}\"];", e.target, parts.join("\\n"));
         }
     }
     let _ = writeln!(s, "}}");

@@ -150,7 +150,10 @@ pub struct Tba {
     /// Clock values saturate at this many ticks (largest constant + 1).
     pub saturation: u32,
     pub clocks: Vec<ClockInfo>,
-    /// Per IR node, how its copies are kept (`None` for non-temporal nodes).
+    /// Construction clock number → final clock number (unused clocks are dropped).
+    pub clock_map: Vec<Option<u16>>,
+    /// Per IR node, how its copies are kept (`None` for non-temporal nodes), in construction
+    /// clock numbers (see `clock_map`).
     pub copies: Vec<Option<Copies>>,
     /// Acceptance set `k` belongs to the unbounded until `acceptance[k]` (an IR node).
     pub acceptance: Vec<Id>,
@@ -610,6 +613,7 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
         delta,
         saturation,
         clocks,
+        clock_map: Vec::new(),
         copies,
         acceptance,
         locations: Vec::new(),
@@ -659,6 +663,24 @@ pub(crate) fn useful_delays(active: &[u16], v: &[u32], saturation: u32) -> u32 {
         .max()
         .unwrap_or(1)
         .max(1)
+}
+
+/// Drops an edge when another one with the same target, clock guard and resets has a weaker
+/// letter guard (its literals are a subset). Keeps the order.
+fn drop_subsumed(edges: Vec<Edge>) -> Vec<Edge> {
+    let mut groups: HashMap<(u32, Vec<ClockGuard>, Vec<u16>), Vec<(u64, u64)>> = HashMap::new();
+    for e in &edges {
+        groups.entry((e.target, e.guard.clone(), e.resets.clone())).or_default().push((e.pos, e.neg));
+    }
+    edges
+        .into_iter()
+        .filter(|e| {
+            let g = &groups[&(e.target, e.guard.clone(), e.resets.clone())];
+            !g.iter().any(|&(p, n)| {
+                (p, n) != (e.pos, e.neg) && p & e.pos == p && n & e.neg == n
+            })
+        })
+        .collect()
 }
 
 /// Builds the locations and edges that some run on a δ-word can use: the reachable run
@@ -863,8 +885,55 @@ fn build_graph(
             });
         }
         edges.sort();
-        final_cores[new as usize].edges = edges;
+        final_cores[new as usize].edges = drop_subsumed(edges);
     }
+    // Compact the clocks: keep those some reachable location uses, renumbered in order.
+    let mut used_clock = vec![false; nclocks];
+    for c in &final_cores {
+        for &k in &c.active {
+            used_clock[k as usize] = true;
+        }
+    }
+    let mut map: Vec<Option<u16>> = vec![None; nclocks];
+    let mut clocks = Vec::new();
+    for (k, info) in tba.clocks.iter().enumerate() {
+        if used_clock[k] {
+            map[k] = Some(clocks.len() as u16);
+            clocks.push(info.clone());
+        }
+    }
+    let m = |k: u16| map[k as usize].unwrap_or(k);
+    for c in &mut final_cores {
+        for o in &mut c.obligations {
+            o.1 = o.1.map(m);
+        }
+        for i in &mut c.invariant {
+            i.0 = m(i.0);
+        }
+        for k in &mut c.active {
+            *k = m(*k);
+        }
+        for e in &mut c.edges {
+            for g in &mut e.guard {
+                g.clock = m(g.clock);
+            }
+            for r in &mut e.resets {
+                *r = m(*r);
+            }
+            for k in &mut e.keep {
+                *k = m(*k);
+            }
+        }
+    }
+    // Renumber copy indices per obligation so that they stay 0, 1, ...
+    let mut next_copy: HashMap<Id, u16> = HashMap::new();
+    for info in &mut clocks {
+        let n = next_copy.entry(info.obligation).or_insert(0);
+        info.copy = *n;
+        *n += 1;
+    }
+    tba.clock_map = map;
+    tba.clocks = clocks;
     tba.cores = final_cores;
     tba.locations = locations;
     Ok(())
@@ -880,7 +949,8 @@ impl Tba {
     pub fn entry_text(&self, id: Id, clock: Option<u16>) -> String {
         match (clock, self.copies.get(id as usize)) {
             (None, Some(Some(Copies::Pair { base }))) => {
-                format!("(younger copy of {} on c{})", self.ir.show(id), base + 1)
+                let c = self.clock_map.get(*base as usize + 1).copied().flatten().unwrap_or(base + 1);
+                format!("(younger copy of {} on c{c})", self.ir.show(id))
             }
             (Some(c), _) => format!("{} @c{c}", self.ir.show(id)),
             (None, _) => self.ir.show(id),
