@@ -13,6 +13,7 @@
 //!      (so no witness appears in the tail), the letter `{b}` for dual-until cases (so the tail
 //!      never violates the release). Words with repeated time stamps (`{b,0},{b,0}`) are not
 //!      strictly increasing; those use the next time unit instead, marked `ADJUSTED (time)`.
+//!
 //!   The times are multiples of 0.1, so the step is 0.1 (δ = 0.1 divides every bound).
 //! - MightyL / MightyPPL (`hsimho/MightyL`, `hsimho/MightyPPL` READMEs): satisfiability sanity
 //!   formulas. Their semantics is strict-future too; for each formula used here the answer is
@@ -56,7 +57,9 @@ fn tacos(f: &Formula, pos: &[(&str, i128)], tail: &str, expected: bool) {
 }
 
 fn w(xs: &[(&'static str, f64)]) -> Vec<(&'static str, i128)> {
-    xs.iter().map(|(l, t)| (*l, (*t * 10.0).round() as i128)).collect()
+    xs.iter()
+        .map(|(l, t)| (*l, (*t * 10.0).round() as i128))
+        .collect()
 }
 
 #[test]
@@ -99,7 +102,12 @@ fn tacos_until_with_bounds() {
     let strict_lo = until(iv(q(2), false, None, false), p("a"), p("b"));
     tacos(&strict_lo, &[("a", 0), ("a", 5), ("b", 21)], "", true);
     tacos(&strict_lo, &[("a", 0), ("a", 5), ("b", 20)], "", false);
-    tacos(&strict_lo, &[("a", 0), ("a", 5), ("a", 50), ("a", 100), ("b", 120)], "", true);
+    tacos(
+        &strict_lo,
+        &[("a", 0), ("a", 5), ("a", 50), ("a", 100), ("b", 120)],
+        "",
+        true,
+    );
     tacos(&strict_lo, &[("a", 0), ("b", 120)], "", true);
     tacos(&strict_lo, &[("a", 0), ("a", 1), ("b", 120)], "", true);
 
@@ -153,7 +161,11 @@ fn tacos_nested_until() {
     tacos(&f, &[("a", 0), ("c", 10), ("b", 20)], "", true);
     tacos(&f, &[("d", 0), ("c", 10), ("b", 20)], "", false);
 
-    let f = until(cl(0, Some(1)), p("a"), until(cl(1, Some(2)), p("b"), p("c")));
+    let f = until(
+        cl(0, Some(1)),
+        p("a"),
+        until(cl(1, Some(2)), p("b"), p("c")),
+    );
     tacos(&f, &[("a", 0), ("b", 10), ("c", 30)], "", true);
     tacos(&f, &[("a", 0), ("b", 10), ("c", 15)], "", false);
 }
@@ -170,7 +182,12 @@ fn tacos_dual_until() {
     tacos(&f, &[("b", 0), ("b", 10), ("b", 20)], "b", true);
     tacos(&f, &[("b", 0), ("b", 10), ("b", 20), ("b", 30)], "b", true);
     tacos(&f, &[("a", 0), ("b", 10), ("a", 20), ("b", 30)], "b", false);
-    tacos(&f, &[("a", 0), ("b", 10), ("a", 20), ("b", 30), ("a", 40)], "b", false);
+    tacos(
+        &f,
+        &[("a", 0), ("b", 10), ("a", 20), ("b", 30), ("a", 40)],
+        "b",
+        false,
+    );
     // ours: released at position 0 by a && b
     tacos(&f, &[("a b", 0), ("d", 10)], "d", true);
 }
@@ -178,35 +195,140 @@ fn tacos_dual_until() {
 #[test]
 fn tacos_dual_until_with_bounds() {
     let f = dual_until(cl(2, Some(3)));
-    tacos(&f, &w(&[("b", 0.0), ("b", 1.0), ("b", 3.0), ("b", 4.0)]), "b", true);
+    tacos(
+        &f,
+        &w(&[("b", 0.0), ("b", 1.0), ("b", 3.0), ("b", 4.0)]),
+        "b",
+        true,
+    );
     // ADJUSTED (strict → non-strict): tacos rejects; non-strictly the a at position 0 releases.
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 3.0), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 3.1), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("a", 2.5), ("b", 4.0)]), "b", true);
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 3.0), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 3.1), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("a", 2.5), ("b", 4.0)]),
+        "b",
+        true,
+    );
     // ADJUSTED (strict → non-strict): both rejected by tacos, released by position 0 here.
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 3.0), ("a", 4.0)]), "b", true);
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 3.0), ("a", 4.0)]),
+        "b",
+        true,
+    );
     // ours, with no release at position 0: the same words are rejected as in tacos.
-    tacos(&f, &w(&[("b", 0.0), ("b", 1.0), ("a", 3.0), ("b", 4.0)]), "b", false);
-    tacos(&f, &w(&[("b", 0.0), ("b", 1.0), ("a", 2.0), ("b", 4.0)]), "b", false);
-    tacos(&f, &w(&[("b", 0.0), ("a", 1.0), ("a", 2.0), ("b", 4.0)]), "b", true);
+    tacos(
+        &f,
+        &w(&[("b", 0.0), ("b", 1.0), ("a", 3.0), ("b", 4.0)]),
+        "b",
+        false,
+    );
+    tacos(
+        &f,
+        &w(&[("b", 0.0), ("b", 1.0), ("a", 2.0), ("b", 4.0)]),
+        "b",
+        false,
+    );
+    tacos(
+        &f,
+        &w(&[("b", 0.0), ("a", 1.0), ("a", 2.0), ("b", 4.0)]),
+        "b",
+        true,
+    );
 
     let f = dual_until(iv(q(2), false, Some(q(3)), false));
-    tacos(&f, &w(&[("b", 0.0), ("b", 1.0), ("b", 3.0), ("b", 4.0)]), "b", true);
+    tacos(
+        &f,
+        &w(&[("b", 0.0), ("b", 1.0), ("b", 3.0), ("b", 4.0)]),
+        "b",
+        true,
+    );
     // ADJUSTED (strict → non-strict): rejected by tacos, released by position 0 here.
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 2.9), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 3.0), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 3.1), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("a", 2.5), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 4.0)]), "b", true);
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 2.9), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 3.0), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 3.1), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 1.9), ("a", 2.5), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 4.0)]),
+        "b",
+        true,
+    );
     // ADJUSTED (strict → non-strict): rejected by tacos, released by position 0 here.
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 2.1), ("b", 4.0)]), "b", true);
-    tacos(&f, &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 3.0), ("a", 4.0)]), "b", true);
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 2.1), ("b", 4.0)]),
+        "b",
+        true,
+    );
+    tacos(
+        &f,
+        &w(&[("a", 0.0), ("b", 1.0), ("a", 2.0), ("b", 3.0), ("a", 4.0)]),
+        "b",
+        true,
+    );
     // ours: no release at position 0
-    tacos(&f, &w(&[("b", 0.0), ("b", 1.0), ("a", 2.1), ("b", 4.0)]), "b", false);
-    tacos(&f, &w(&[("b", 0.0), ("b", 1.0), ("a", 2.9), ("b", 4.0)]), "b", false);
+    tacos(
+        &f,
+        &w(&[("b", 0.0), ("b", 1.0), ("a", 2.1), ("b", 4.0)]),
+        "b",
+        false,
+    );
+    tacos(
+        &f,
+        &w(&[("b", 0.0), ("b", 1.0), ("a", 2.9), ("b", 4.0)]),
+        "b",
+        false,
+    );
 }
 
 /// Satisfiability: the witness exists iff expected, satisfies the formula, and `check_task`
@@ -219,7 +341,11 @@ fn sat(f: &Formula, alphabet: &[&str], expected: bool) {
         assert!(holds(f, w), "witness of {f} does not satisfy it: {w:?}");
     }
     let diags = check_task(f, &props(alphabet), &q(1), &TbaLimits::default());
-    assert_eq!(diags.iter().any(|d| d.code == "E0410"), !expected, "{f}: {diags:?}");
+    assert_eq!(
+        diags.iter().any(|d| d.code == "E0410"),
+        !expected,
+        "{f}: {diags:?}"
+    );
 }
 
 #[test]
@@ -239,10 +365,16 @@ fn mightyppl_until_sanity_table() {
 #[test]
 fn mightyppl_window_examples() {
     // (p1 U[1,2] p2) && G[1,3] !p2: unsatisfiable (a p2 at delay in [1,2] is in [1,3]).
-    let f = and(until(cl(1, Some(2)), p("p1"), p("p2")), alw(cl(1, Some(3)), not(p("p2"))));
+    let f = and(
+        until(cl(1, Some(2)), p("p1"), p("p2")),
+        alw(cl(1, Some(3)), not(p("p2"))),
+    );
     sat(&f, &["p1", "p2"], false);
     // Swapped intervals: satisfiable (p2 at delay 3, p1 before).
-    let f = and(until(cl(1, Some(3)), p("p1"), p("p2")), alw(cl(1, Some(2)), not(p("p2"))));
+    let f = and(
+        until(cl(1, Some(3)), p("p1"), p("p2")),
+        alw(cl(1, Some(2)), not(p("p2"))),
+    );
     sat(&f, &["p1", "p2"], true);
 }
 
@@ -310,11 +442,29 @@ fn next_and_gaps() {
     let ab = ["p"];
     expect(&f, &ab, q(1), &word(&["", "p"], &[0, 2], 1, 1), true);
     expect(&f, &ab, q(1), &word(&["", "p"], &[0, 4], 1, 1), false);
-    expect(&f, &ab, q(1), &word(&["", "", "p"], &[0, 1, 2], 2, 1), false);
+    expect(
+        &f,
+        &ab,
+        q(1),
+        &word(&["", "", "p"], &[0, 1, 2], 2, 1),
+        false,
+    );
     // !X[2,3] p holds when the next position is too early even if p holds there.
-    expect(&not(f.clone()), &ab, q(1), &word(&["", "p"], &[0, 1], 1, 1), true);
+    expect(
+        &not(f.clone()),
+        &ab,
+        q(1),
+        &word(&["", "p"], &[0, 1], 1, 1),
+        true,
+    );
     // X across the lasso wrap: position 0 is the whole cycle, the next one is itself + period.
-    expect(&alw(inf(), f.clone()), &ab, q(1), &word(&["p"], &[0], 0, 2), true);
+    expect(
+        &alw(inf(), f.clone()),
+        &ab,
+        q(1),
+        &word(&["p"], &[0], 0, 2),
+        true,
+    );
     expect(&alw(inf(), f), &ab, q(1), &word(&["p"], &[0], 0, 4), false);
 }
 
@@ -347,10 +497,16 @@ fn unsatisfiable_tasks_are_errors_with_the_formula_span() {
 #[test]
 fn limits_are_reported() {
     let f = alw(inf(), imp(p("p"), ev(cl(3, Some(40)), p("q"))));
-    let small = TbaLimits { max_locations: 10, max_formula_size: 200 };
+    let small = TbaLimits {
+        max_locations: 10,
+        max_formula_size: 200,
+    };
     let e = lower(&f, &props(&["p", "q"]), &q(1), &small).unwrap_err();
     assert_eq!(e.code, "E0402");
-    let tiny = TbaLimits { max_locations: 10, max_formula_size: 3 };
+    let tiny = TbaLimits {
+        max_locations: 10,
+        max_formula_size: 3,
+    };
     let e = lower(&f, &props(&["p", "q"]), &q(1), &tiny).unwrap_err();
     assert_eq!(e.code, "E0401");
     let e = lower(&p("x"), &props(&["p"]), &q(1), &TbaLimits::default()).unwrap_err();

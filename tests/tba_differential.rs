@@ -11,7 +11,7 @@ mod tba_util;
 use mitlc::mitl::eval::holds;
 use mitlc::mitl::formula::{Formula, Interval};
 use mitlc::mitl::word::LassoWord;
-use mitlc::mitl::{accepts, lower, witness, Tba, TbaLimits};
+use mitlc::mitl::{accepts, lower, lower_syntactic, witness, Tba, TbaLimits};
 use mitlc::rational::{q, Q};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -21,7 +21,12 @@ use tba_util::*;
 const PROPS: [&str; 3] = ["p", "q", "r"];
 
 fn interval(max_bound: i128) -> impl Strategy<Value = (i128, bool, Option<i128>, bool)> {
-    (0..=max_bound, any::<bool>(), prop::option::weighted(0.7, 1..=max_bound), any::<bool>())
+    (
+        0..=max_bound,
+        any::<bool>(),
+        prop::option::weighted(0.7, 1..=max_bound),
+        any::<bool>(),
+    )
         .prop_map(|(lo, lc, len, hc)| (lo, lc, len.map(|l| lo + l), hc))
 }
 
@@ -86,7 +91,11 @@ fn build(f: &F, unit: Q) -> Formula {
 type Shape = (Vec<(u8, u32)>, usize, u32);
 
 fn word_strategy(max_gap: u32, max_len: usize) -> impl Strategy<Value = Shape> {
-    (prop::collection::vec((0u8..8, 1..=max_gap), 1..=max_len), 0usize..100, 1..=max_gap)
+    (
+        prop::collection::vec((0u8..8, 1..=max_gap), 1..=max_len),
+        0usize..100,
+        1..=max_gap,
+    )
 }
 
 fn make_word(shape: &Shape, nprops: usize, delta: Q) -> LassoWord {
@@ -100,41 +109,50 @@ fn make_word(shape: &Shape, nprops: usize, delta: Q) -> LassoWord {
             t += *gap as i128;
         }
         letters.push(
-            (0..nprops).filter(|k| m & (1 << k) != 0).map(|k| PROPS[k].to_string()).collect::<BTreeSet<_>>(),
+            (0..nprops)
+                .filter(|k| m & (1 << k) != 0)
+                .map(|k| PROPS[k].to_string())
+                .collect::<BTreeSet<_>>(),
         );
         times.push(q(t) * delta);
     }
     let loop_start = ls % n;
     let span = times[n - 1] - times[loop_start];
     let period = span + q(*close as i128) * delta;
-    LassoWord { letters, times, loop_start, period }
+    LassoWord {
+        letters,
+        times,
+        loop_start,
+        period,
+    }
 }
 
 struct Counts {
+    syntactic: usize,
     formulas: usize,
     cases: usize,
     accepted: usize,
     witnesses: usize,
 }
 
-fn check_one(f: &Formula, nprops: usize, step: Q, shapes: &[Shape], counts: &mut Counts) -> Result<(), TestCaseError> {
+fn check_one(
+    f: &Formula,
+    nprops: usize,
+    step: Q,
+    shapes: &[Shape],
+    counts: &mut Counts,
+) -> Result<(), TestCaseError> {
     let alphabet = props(&PROPS[..nprops]);
-    let tl = std::time::Instant::now();
     let tba: Tba = lower(f, &alphabet, &step, &TbaLimits::default())
         .map_err(|d| TestCaseError::fail(format!("lowering failed for {f}: {}", d.message)))?;
     counts.formulas += 1;
-    let t0 = std::time::Instant::now();
     let wit = witness(&tba);
-    if std::env::var("TBA_PROFILE").is_ok() {
-        eprintln!("{:?} {:?} loc {} clocks {} wit {:?} {f}", t0 - tl, t0.elapsed(), tba.locations.len(), tba.clocks.len(), wit.is_some());
-    }
     if let Some(w) = &wit {
         counts.witnesses += 1;
         prop_assert!(w.is_well_formed(), "witness ill-formed for {f}: {w:?}");
         prop_assert!(holds(f, w), "witness does not satisfy {f}: {w:?}");
         prop_assert!(accepts(&tba, w), "witness not accepted for {f}: {w:?}");
     }
-    let ta = std::time::Instant::now();
     for s in shapes {
         let w = make_word(s, nprops, tba.delta);
         let h = holds(f, &w);
@@ -146,8 +164,24 @@ fn check_one(f: &Formula, nprops: usize, step: Q, shapes: &[Shape], counts: &mut
             prop_assert!(!h, "empty automaton but {f} holds on {w:?}");
         }
     }
-    if std::env::var("TBA_PROFILE").is_ok() {
-        eprintln!("ACC {:?}", ta.elapsed());
+    // The syntactic construction (the fallback for large state spaces) must agree too; it can
+    // be much larger, so it is checked where it fits in a small limit.
+    let small = TbaLimits {
+        max_locations: 2000,
+        max_formula_size: 200,
+    };
+    if let Ok(syn) = lower_syntactic(f, &alphabet, &step, &small) {
+        counts.syntactic += 1;
+        for s in shapes {
+            let w = make_word(s, nprops, syn.delta);
+            prop_assert_eq!(
+                accepts(&syn, &w),
+                holds(f, &w),
+                "syntactic: formula {} word {:?}",
+                f,
+                w
+            );
+        }
     }
     Ok(())
 }
@@ -157,18 +191,21 @@ fn run(cases: u32, max_bound: i128, max_gap: u32, words: usize, seed_name: &str)
     config.failure_persistence = None;
     let mut runner = TestRunner::new_with_rng(
         config,
-        proptest::test_runner::TestRng::from_seed(
-            proptest::test_runner::RngAlgorithm::ChaCha,
-            &{
-                let mut s = [0u8; 32];
-                for (i, b) in seed_name.bytes().enumerate().take(32) {
-                    s[i] = b;
-                }
-                s
-            },
-        ),
+        proptest::test_runner::TestRng::from_seed(proptest::test_runner::RngAlgorithm::ChaCha, &{
+            let mut s = [0u8; 32];
+            for (i, b) in seed_name.bytes().enumerate().take(32) {
+                s[i] = b;
+            }
+            s
+        }),
     );
-    let counts = std::cell::RefCell::new(Counts { formulas: 0, cases: 0, accepted: 0, witnesses: 0 });
+    let counts = std::cell::RefCell::new(Counts {
+        syntactic: 0,
+        formulas: 0,
+        cases: 0,
+        accepted: 0,
+        witnesses: 0,
+    });
     let strat = (
         2usize..=3,
         formula_strategy(3, max_bound),
@@ -181,15 +218,25 @@ fn run(cases: u32, max_bound: i128, max_gap: u32, words: usize, seed_name: &str)
         // Atoms beyond the alphabet are folded onto it.
         let fs = fold(&fs, nprops);
         let f = build(&fs, unit);
-        check_one(&f, nprops, unit * q(step_mult), &shapes, &mut counts.borrow_mut())
+        check_one(
+            &f,
+            nprops,
+            unit * q(step_mult),
+            &shapes,
+            &mut counts.borrow_mut(),
+        )
     });
     if let Err(e) = result {
         panic!("{e}");
     }
     let counts = counts.into_inner();
     eprintln!(
-        "{} formulas, {} cases, {} accepted, {} non-empty",
-        counts.formulas, counts.cases, counts.accepted, counts.witnesses
+        "{} formulas, {} cases, {} accepted, {} non-empty, {} also checked syntactically",
+        counts.formulas, counts.cases, counts.accepted, counts.witnesses, counts.syntactic
+    );
+    assert!(
+        counts.syntactic * 10 >= counts.formulas * 8,
+        "too few syntactic checks"
     );
     // The generators must exercise both answers.
     assert!(counts.accepted > counts.cases / 20 && counts.accepted < counts.cases * 19 / 20);

@@ -88,10 +88,17 @@ pub fn run(args: &Args) -> i32 {
                     return 1;
                 }
             };
-            let mut props: Vec<String> = formula.props().iter().map(|(p, _)| p.to_string()).collect();
+            let mut props: Vec<String> =
+                formula.props().iter().map(|(p, _)| p.to_string()).collect();
             props.sort();
             props.dedup();
-            let job = Job { agent: None, formula, props, step, limits: TbaLimits::default() };
+            let job = Job {
+                agent: None,
+                formula,
+                props,
+                step,
+                limits: TbaLimits::default(),
+            };
             ("<formula>".to_string(), text.clone(), vec![job])
         }
         (Some(path), None) => {
@@ -154,7 +161,9 @@ pub fn run(args: &Args) -> i32 {
             }
         }
     }
-    let emit = args.emit.or(if args.stats { None } else { Some(Emit::Text) });
+    let emit = args
+        .emit
+        .or(if args.stats { None } else { Some(Emit::Text) });
     if let Some(emit) = emit {
         let mut out = String::new();
         match emit {
@@ -184,7 +193,9 @@ pub fn run(args: &Args) -> i32 {
             }
             _ => {
                 if emit == Emit::Uppaal && built.len() > 1 {
-                    eprintln!("mitlc tba: UPPAAL output holds one automaton; choose one with --agent");
+                    eprintln!(
+                        "mitlc tba: UPPAAL output holds one automaton; choose one with --agent"
+                    );
                     return 2;
                 }
                 for (a, t, _) in &built {

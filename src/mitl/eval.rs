@@ -98,7 +98,13 @@ impl Iterator for Scan<'_> {
 
 impl Eval<'_> {
     fn scan<'b>(&'b self, mu: usize, iv: &'b Interval) -> Scan<'b> {
-        Scan { w: self.w, t0: self.w.at(mu).1, iv, next: mu, end: None }
+        Scan {
+            w: self.w,
+            t0: self.w.at(mu).1,
+            iv,
+            next: mu,
+            end: None,
+        }
     }
 
     fn table(&self, f: &Formula) -> Vec<bool> {
@@ -132,11 +138,15 @@ impl Eval<'_> {
             }
             Eventually(iv, a) => {
                 let x = self.table(a);
-                (0..n).map(|mu| self.scan(mu, iv).any(|(j, d)| iv.contains(&d) && x[j])).collect()
+                (0..n)
+                    .map(|mu| self.scan(mu, iv).any(|(j, d)| iv.contains(&d) && x[j]))
+                    .collect()
             }
             Always(iv, a) => {
                 let x = self.table(a);
-                (0..n).map(|mu| self.scan(mu, iv).all(|(j, d)| !iv.contains(&d) || x[j])).collect()
+                (0..n)
+                    .map(|mu| self.scan(mu, iv).all(|(j, d)| !iv.contains(&d) || x[j]))
+                    .collect()
             }
             Until(iv, a, b) => {
                 let (x, y) = (self.table(a), self.table(b));

@@ -49,7 +49,10 @@ fn guard_text(tba: &Tba, gs: &[ClockGuard]) -> String {
             if g.hi == Some(g.lo) {
                 vec![format!("{} == {}", clock_name(g.clock), value(tba, g.lo))]
             } else {
-                atoms(tba, g).into_iter().map(|(c, op, _, v)| format!("{c} {op} {v}")).collect()
+                atoms(tba, g)
+                    .into_iter()
+                    .map(|(c, op, _, v)| format!("{c} {op} {v}"))
+                    .collect()
             }
         })
         .collect();
@@ -86,7 +89,9 @@ fn obligations_text(tba: &Tba, loc: u32) -> String {
 
 fn acc_list(tba: &Tba, loc: u32) -> Vec<usize> {
     let acc = tba.locations[loc as usize].acc;
-    (0..tba.acceptance.len()).filter(|k| acc & (1 << k) != 0).collect()
+    (0..tba.acceptance.len())
+        .filter(|k| acc & (1 << k) != 0)
+        .collect()
 }
 
 fn resets_text(e: &Edge) -> String {
@@ -108,13 +113,23 @@ pub fn text(tba: &Tba) -> String {
     );
     let _ = writeln!(s, "clocks: {}", tba.clocks.len());
     for (i, c) in tba.clocks.iter().enumerate() {
-        let _ = writeln!(s, "  c{i}: copy {} of {}", c.copy, tba.ir.show(c.obligation));
+        let _ = writeln!(
+            s,
+            "  c{i}: copy {} of {}",
+            c.copy,
+            tba.ir.show(c.obligation)
+        );
     }
     let _ = writeln!(s, "acceptance sets: {}", tba.acceptance.len());
     for (k, id) in tba.acceptance.iter().enumerate() {
         let _ = writeln!(s, "  A{k}: {}", tba.ir.show(*id));
     }
-    let _ = writeln!(s, "locations: {}, edges: {}", tba.locations.len(), tba.edge_count());
+    let _ = writeln!(
+        s,
+        "locations: {}, edges: {}",
+        tba.locations.len(),
+        tba.edge_count()
+    );
     for (l, loc) in tba.locations.iter().enumerate() {
         let l = l as u32;
         let core = &tba.cores[loc.core as usize];
@@ -123,7 +138,11 @@ pub fn text(tba: &Tba) -> String {
             s,
             "l{l}{}{}  {}",
             if l == 0 { " (initial)" } else { "" },
-            if acc.is_empty() { String::new() } else { format!(" [{}]", acc.join(", ")) },
+            if acc.is_empty() {
+                String::new()
+            } else {
+                format!(" [{}]", acc.join(", "))
+            },
             obligations_text(tba, l)
         );
         if !core.invariant.is_empty() {
@@ -163,7 +182,10 @@ pub fn dot(tba: &Tba) -> String {
         let acc: Vec<String> = acc_list(tba, l).iter().map(|k| format!("A{k}")).collect();
         let mut label = format!("l{l}\\n{}", dot_escape(&obligations_text(tba, l)));
         if !core.invariant.is_empty() {
-            label.push_str(&format!("\\ninv {}", dot_escape(&invariant_text(tba, &core.invariant))));
+            label.push_str(&format!(
+                "\\ninv {}",
+                dot_escape(&invariant_text(tba, &core.invariant))
+            ));
         }
         if !acc.is_empty() {
             label.push_str(&format!("\\nacc {}", acc.join(",")));
@@ -184,7 +206,12 @@ pub fn dot(tba: &Tba) -> String {
             if !e.resets.is_empty() {
                 parts.push(format!("reset {}", dot_escape(&resets_text(e))));
             }
-            let _ = writeln!(s, "  l{l} -> l{} [label=\"{}\"];", e.target, parts.join("\\n"));
+            let _ = writeln!(
+                s,
+                "  l{l} -> l{} [label=\"{}\"];",
+                e.target,
+                parts.join("\\n")
+            );
         }
     }
     let _ = writeln!(s, "}}");
@@ -272,7 +299,12 @@ struct JTba {
 fn jatoms(tba: &Tba, gs: &[ClockGuard]) -> Vec<JAtom> {
     gs.iter()
         .flat_map(|g| atoms(tba, g))
-        .map(|(clock, op, ticks, value)| JAtom { clock, op, ticks, value })
+        .map(|(clock, op, ticks, value)| JAtom {
+            clock,
+            op,
+            ticks,
+            value,
+        })
         .collect()
 }
 
@@ -280,7 +312,12 @@ fn jatoms(tba: &Tba, gs: &[ClockGuard]) -> Vec<JAtom> {
 pub fn json(tba: &Tba) -> String {
     let props = &tba.ir.props;
     let names = |m: u64| -> Vec<String> {
-        props.iter().enumerate().filter(|(k, _)| m & (1 << k) != 0).map(|(_, p)| p.clone()).collect()
+        props
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| m & (1 << k) != 0)
+            .map(|(_, p)| p.clone())
+            .collect()
     };
     let mut locations = Vec::new();
     let mut edges = Vec::new();
@@ -289,14 +326,20 @@ pub fn json(tba: &Tba) -> String {
         let mut obligations = Vec::new();
         let mut marks = Vec::new();
         if core.root {
-            obligations.push(JObl { formula: tba.ir.show(tba.ir.root), clock: None });
+            obligations.push(JObl {
+                formula: tba.ir.show(tba.ir.root),
+                clock: None,
+            });
         }
         for (id, c) in &core.obligations {
             if tba.is_marker(*id, *c) {
                 marks.push(tba.entry_text(*id, *c));
                 continue;
             }
-            obligations.push(JObl { formula: tba.ir.show(*id), clock: c.map(clock_name) });
+            obligations.push(JObl {
+                formula: tba.ir.show(*id),
+                clock: c.map(clock_name),
+            });
         }
         locations.push(JLoc {
             id: l as u32,
@@ -305,7 +348,12 @@ pub fn json(tba: &Tba) -> String {
             invariant: core
                 .invariant
                 .iter()
-                .map(|(c, h)| JAtom { clock: clock_name(*c), op: "<=", ticks: *h, value: value(tba, *h) })
+                .map(|(c, h)| JAtom {
+                    clock: clock_name(*c),
+                    op: "<=",
+                    ticks: *h,
+                    value: value(tba, *h),
+                })
                 .collect(),
             obligations,
             notes: marks,
@@ -315,7 +363,10 @@ pub fn json(tba: &Tba) -> String {
             edges.push(JEdge {
                 source: l as u32,
                 target: e.target,
-                letter: JLetter { t: names(e.pos), f: names(e.neg) },
+                letter: JLetter {
+                    t: names(e.pos),
+                    f: names(e.neg),
+                },
                 guard: jatoms(tba, &e.guard),
                 resets: e.resets.iter().map(|c| clock_name(*c)).collect(),
             });
@@ -328,18 +379,28 @@ pub fn json(tba: &Tba) -> String {
         nnf: tba.ir.show(tba.ir.root),
         props: props.clone(),
         delta: rational::display(&tba.delta),
-        saturation: JValue { ticks: tba.saturation, value: value(tba, tba.saturation) },
+        saturation: JValue {
+            ticks: tba.saturation,
+            value: value(tba, tba.saturation),
+        },
         clocks: tba
             .clocks
             .iter()
             .enumerate()
-            .map(|(i, c)| JClock { name: clock_name(i as u16), obligation: tba.ir.show(c.obligation), copy: c.copy })
+            .map(|(i, c)| JClock {
+                name: clock_name(i as u16),
+                obligation: tba.ir.show(c.obligation),
+                copy: c.copy,
+            })
             .collect(),
         acceptance_sets: tba
             .acceptance
             .iter()
             .enumerate()
-            .map(|(index, id)| JAcc { index, obligation: tba.ir.show(*id) })
+            .map(|(index, id)| JAcc {
+                index,
+                obligation: tba.ir.show(*id),
+            })
             .collect(),
         initial_location: 0,
         locations,
@@ -349,7 +410,10 @@ pub fn json(tba: &Tba) -> String {
 }
 
 fn xml_escape(x: &str) -> String {
-    x.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    x.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// UPPAAL XML: one template `Task` (time unit: one tick of δ, so every constant is an
@@ -366,9 +430,17 @@ pub fn uppaal(tba: &Tba) -> String {
     let _ = writeln!(s, "<nta>");
     let mut decl = String::new();
     let _ = writeln!(decl, "// mitlc TBA for {}", tba.formula);
-    let _ = writeln!(decl, "// one time unit = delta = {}", rational::display(&tba.delta));
+    let _ = writeln!(
+        decl,
+        "// one time unit = delta = {}",
+        rational::display(&tba.delta)
+    );
     for (k, id) in tba.acceptance.iter().enumerate() {
-        let _ = writeln!(decl, "// acceptance set A{k}: {} (locations named ..._acc..{k}..)", tba.ir.show(*id));
+        let _ = writeln!(
+            decl,
+            "// acceptance set A{k}: {} (locations named ..._acc..{k}..)",
+            tba.ir.show(*id)
+        );
     }
     for p in &tba.ir.props {
         let _ = writeln!(decl, "bool p_{p};");
@@ -393,8 +465,16 @@ pub fn uppaal(tba: &Tba) -> String {
         let _ = writeln!(s, "    <location id=\"id{l}\">");
         let _ = writeln!(s, "      <name>{name}</name>");
         if !core.invariant.is_empty() {
-            let inv: Vec<String> = core.invariant.iter().map(|(c, h)| format!("c{c} <= {h}")).collect();
-            let _ = writeln!(s, "      <label kind=\"invariant\">{}</label>", xml_escape(&inv.join(" && ")));
+            let inv: Vec<String> = core
+                .invariant
+                .iter()
+                .map(|(c, h)| format!("c{c} <= {h}"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "      <label kind=\"invariant\">{}</label>",
+                xml_escape(&inv.join(" && "))
+            );
         }
         if l == 0 {
             let _ = writeln!(s, "      <committed/>");
@@ -429,9 +509,17 @@ pub fn uppaal(tba: &Tba) -> String {
             let _ = writeln!(s, "      <source ref=\"id{l}\"/>");
             let _ = writeln!(s, "      <target ref=\"id{}\"/>", e.target);
             if !g.is_empty() {
-                let _ = writeln!(s, "      <label kind=\"guard\">{}</label>", xml_escape(&g.join(" && ")));
+                let _ = writeln!(
+                    s,
+                    "      <label kind=\"guard\">{}</label>",
+                    xml_escape(&g.join(" && "))
+                );
             }
-            let _ = writeln!(s, "      <label kind=\"assignment\">{}</label>", xml_escape(&asg.join(", ")));
+            let _ = writeln!(
+                s,
+                "      <label kind=\"assignment\">{}</label>",
+                xml_escape(&asg.join(", "))
+            );
             let _ = writeln!(s, "    </transition>");
         }
     }

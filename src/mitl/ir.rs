@@ -11,6 +11,9 @@
 //! - `N_I a`: the dual next, `¬X_I ¬a`: the next position lies at a delay outside `I`, or `a`
 //!   holds there (every timed word is infinite, so the next position exists).
 
+// The error type is the project's `Diagnostic` (large by design).
+#![allow(clippy::result_large_err)]
+
 use crate::diag::Diagnostic;
 use crate::mitl::formula::{Formula, FormulaKind, Interval};
 use crate::rational::{self, Q};
@@ -280,7 +283,15 @@ impl Ir {
     /// `a U_[0,∞) b`, the form an `a U_[l,∞) b` obligation (l > 0) takes once its age
     /// reaches `l`.
     pub fn untimed_until(a: Id, b: Id) -> Node {
-        Node::Until(TickIv { lo: 0, hi: None, hi_raw: None }, a, b)
+        Node::Until(
+            TickIv {
+                lo: 0,
+                hi: None,
+                hi_raw: None,
+            },
+            a,
+            b,
+        )
     }
 
     fn untimed(&mut self, t: &TickIv, a: Id, b: Id, span: Span, i: &Interval) {
@@ -301,8 +312,10 @@ impl Ir {
     pub fn max_constant(&self) -> u32 {
         let mut k = 0;
         for n in &self.nodes {
-            if let Node::Next(t, _) | Node::WNext(t, _) | Node::Until(t, ..) | Node::Release(t, ..) =
-                n
+            if let Node::Next(t, _)
+            | Node::WNext(t, _)
+            | Node::Until(t, ..)
+            | Node::Release(t, ..) = n
             {
                 k = k.max(t.lo);
                 if let Some(h) = t.hi_raw {

@@ -11,7 +11,7 @@ pub mod word;
 
 pub use ir::delta;
 pub use search::{accepts, witness, witness_limited};
-pub use tba::{check_task, lower, Tba, TbaLimits, TbaState};
+pub use tba::{check_task, lower, lower_syntactic, Tba, TbaLimits, TbaState};
 
 use crate::rational::Q;
 use std::fmt::Debug;

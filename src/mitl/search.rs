@@ -31,7 +31,12 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
         mut succ: impl FnMut(&N, &mut Vec<(N, L)>),
         max_nodes: usize,
     ) -> Result<Self, usize> {
-        let mut g = Graph { ids: HashMap::new(), nodes: Vec::new(), adj: Vec::new(), init: Vec::new() };
+        let mut g = Graph {
+            ids: HashMap::new(),
+            nodes: Vec::new(),
+            adj: Vec::new(),
+            init: Vec::new(),
+        };
         let mut queue = VecDeque::new();
         for (n, l) in init {
             let (id, new) = g.intern(n);
@@ -150,7 +155,12 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
         let best = (0..ncomp as usize)
             .filter(|&c| cyclic[c] && union[c] & full == full)
             .min_by_key(|&c| first[c])?;
-        Some((first[best], comp.iter().map(|&c| if c as usize == best { 1 } else { 0 }).collect()))
+        Some((
+            first[best],
+            comp.iter()
+                .map(|&c| if c as usize == best { 1 } else { 0 })
+                .collect(),
+        ))
     }
 
     /// Shortest path (as edge list (from, edge index)) from any of `starts` to a node meeting
@@ -239,12 +249,19 @@ pub fn accepts_limited(tba: &Tba, w: &LassoWord, max_nodes: usize) -> Result<boo
     // delay[i]: ticks from position i to its successor position.
     let mut delay = Vec::with_capacity(n);
     for i in 0..n {
-        let d = if i + 1 < n { ticks[i + 1] - ticks[i] } else { ticks[w.loop_start] + period - ticks[n - 1] };
+        let d = if i + 1 < n {
+            ticks[i + 1] - ticks[i]
+        } else {
+            ticks[w.loop_start] + period - ticks[n - 1]
+        };
         delay.push(u32::try_from(d).unwrap_or(u32::MAX).min(tba.saturation));
     }
     let letters: Vec<Letter> = w.letters.iter().map(|l| letter_mask(tba, l)).collect();
-    let init: Vec<((u32, TbaState), ())> =
-        tba.initial_states(letters[0]).into_iter().map(|s| ((0u32, s), ())).collect();
+    let init: Vec<((u32, TbaState), ())> = tba
+        .initial_states(letters[0])
+        .into_iter()
+        .map(|s| ((0u32, s), ()))
+        .collect();
     let mut buf = Vec::new();
     let g = Graph::explore(
         init,
@@ -262,7 +279,10 @@ pub fn accepts_limited(tba: &Tba, w: &LassoWord, max_nodes: usize) -> Result<boo
         max_nodes,
     )?;
     let full = tba.full_acceptance();
-    Ok(g.accepting_component(|(_, s)| tba.locations[s.loc as usize].acc, full).is_some())
+    Ok(
+        g.accepting_component(|(_, s)| tba.locations[s.loc as usize].acc, full)
+            .is_some(),
+    )
 }
 
 /// A lasso word accepted by the automaton (so, by the contract, satisfying its formula), or
@@ -273,7 +293,10 @@ pub fn witness(tba: &Tba) -> Option<LassoWord> {
 
 /// Like [`witness`], `Err(n)` when more than `max_states` states are reachable.
 pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>, usize> {
-    let zero = TbaState { loc: 0, clocks: vec![0; tba.clocks.len()].into_boxed_slice() };
+    let zero = TbaState {
+        loc: 0,
+        clocks: vec![0; tba.clocks.len()].into_boxed_slice(),
+    };
     let mut letters0: Vec<Letter> = tba.cores[0].edges.iter().map(|e| e.pos).collect();
     letters0.sort();
     letters0.dedup();
@@ -294,13 +317,21 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
         |s: &TbaState, out: &mut Vec<(TbaState, (u32, Letter))>| {
             let core = tba.locations[s.loc as usize].core;
             let letters = letter_cache.entry(core).or_insert_with(|| {
-                let mut ls: Vec<Letter> = tba.cores[core as usize].edges.iter().map(|e| e.pos).collect();
+                let mut ls: Vec<Letter> = tba.cores[core as usize]
+                    .edges
+                    .iter()
+                    .map(|e| e.pos)
+                    .collect();
                 ls.sort();
                 ls.dedup();
                 ls
             });
             let mut tmp = Vec::new();
-            let dmax = super::tba::useful_delays(&tba.cores[core as usize].active, &s.clocks, tba.saturation);
+            let dmax = super::tba::useful_delays(
+                &tba.cores[core as usize].active,
+                &s.clocks,
+                tba.saturation,
+            );
             for d in 1..=dmax {
                 for &a in letters.iter() {
                     tmp.clear();
@@ -319,7 +350,8 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
         max_states,
     )?;
     let full = tba.full_acceptance();
-    let Some((s0, in_comp)) = g.accepting_component(|s| tba.locations[s.loc as usize].acc, full) else {
+    let Some((s0, in_comp)) = g.accepting_component(|s| tba.locations[s.loc as usize].acc, full)
+    else {
         return Ok(None);
     };
     let inside = |v: u32| in_comp[v as usize] == 1;
@@ -356,7 +388,13 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
     }
     // The word.
     let name = |a: Letter| -> BTreeSet<String> {
-        tba.ir.props.iter().enumerate().filter(|(k, _)| a & (1 << k) != 0).map(|(_, p)| p.clone()).collect()
+        tba.ir
+            .props
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| a & (1 << k) != 0)
+            .map(|(_, p)| p.clone())
+            .collect()
     };
     let mut letters = vec![name(a0)];
     let mut t: i128 = 0;
@@ -377,5 +415,10 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
         letters.push(name(a));
         times.push(rational::q(t) * tba.delta);
     }
-    Ok(Some(LassoWord { letters, times, loop_start, period: rational::q(period) * tba.delta }))
+    Ok(Some(LassoWord {
+        letters,
+        times,
+        loop_start,
+        period: rational::q(period) * tba.delta,
+    }))
 }

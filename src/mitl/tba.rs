@@ -46,6 +46,9 @@
 //! limits. The run semantics (the trait [`TimedAutomaton`]) keeps integer clock values in
 //! ticks, saturated at `max constant + 1`.
 
+// The error type of the public API is the project's `Diagnostic` (large by design).
+#![allow(clippy::result_large_err)]
+
 use super::ir::{Id, Ir, Node, TickIv};
 use super::{Letter, TimedAutomaton};
 use crate::diag::Diagnostic;
@@ -73,7 +76,7 @@ impl Default for TbaLimits {
 /// Most clocks an automaton may have (each is a slot of an obligation copy).
 pub const MAX_CLOCKS: usize = 256;
 /// Most edges per location allowed, times `max_locations`, for the whole automaton.
-pub const EDGES_PER_LOCATION: u64 = 64;
+pub const EDGES_PER_LOCATION: u64 = 16;
 
 /// How the copies of one temporal obligation are kept.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -170,6 +173,13 @@ pub struct TbaState {
 
 // ---------------------------------------------------------------------------------------
 // Expansion of one core into its edges.
+
+/// A core entry: an obligation (IR node) with its clock.
+type Entry = (Id, Option<u16>);
+/// A target core's entries and the clocks reset on the way.
+type Target = (Vec<Entry>, Vec<u16>);
+/// Edges that differ only in their letter guard.
+type EdgeKey = (u32, Vec<ClockGuard>, Vec<u16>);
 
 #[derive(Clone, Copy, Debug)]
 enum Req {
@@ -335,7 +345,8 @@ impl Expander<'_> {
                 }
                 Node::Release(t, a, b) => release_branches(t, *a, *b, &mut branches),
             }
-            let is_until_unbounded = matches!(self.ir.node(id), Node::Until(t, ..) if t.clockless());
+            let is_until_unbounded =
+                matches!(self.ir.node(id), Node::Until(t, ..) if t.clockless());
             for (lo, hi, reqs, carry) in branches {
                 let mut q = p.clone();
                 if !q.constrain(age, lo, hi) {
@@ -361,16 +372,14 @@ impl Expander<'_> {
         Ok(())
     }
 
-    /// The target core of a finished partial edge: obligations with clocks, and resets.
-    /// `None` when the copies do not fit (semantically impossible, see `Copies::Multi`).
     /// The target cores of a finished partial edge: obligations with clocks, and resets.
     /// `young_hi`: the `Copies::Pair` obligations whose marker is set in the source core. None
     /// when the copies do not fit (semantically impossible, see `Copies::Multi`).
-    fn targets(&self, p: &Partial, young_hi: &[Id]) -> Vec<(Vec<(Id, Option<u16>)>, Vec<u16>)> {
+    fn targets(&self, p: &Partial, young_hi: &[Id]) -> Vec<Target> {
         let mut carried = p.carried.clone();
         carried.sort();
         carried.dedup();
-        let mut alts: Vec<(Vec<(Id, Option<u16>)>, Vec<u16>)> = vec![(Vec::new(), Vec::new())];
+        let mut alts: Vec<Target> = vec![(Vec::new(), Vec::new())];
         let mut i = 0;
         while i < carried.len() {
             let id = carried[i].0;
@@ -389,15 +398,19 @@ impl Expander<'_> {
                 .collect();
             let has_old = group.iter().any(|(_, s)| matches!(s, Src::Old(_)));
             // Choices for this obligation: (kept (id, clock) list, resets).
-            let mut choices: Vec<(Vec<(Id, Option<u16>)>, Vec<u16>)> = Vec::new();
+            let mut choices: Vec<Target> = Vec::new();
             match self.copies[id as usize] {
                 Some(Copies::Clockless) | None => choices.push((vec![(id, None)], vec![])),
                 Some(Copies::Single { clock, youngest }) => {
                     let reset = has_new && (youngest || !has_old);
-                    choices.push((vec![(id, Some(clock))], if reset { vec![clock] } else { vec![] }));
+                    choices.push((
+                        vec![(id, Some(clock))],
+                        if reset { vec![clock] } else { vec![] },
+                    ));
                 }
                 Some(Copies::Multi { base, count }) => {
-                    let mut kept: Vec<(Id, Option<u16>)> = olds.iter().map(|&c| (id, Some(c))).collect();
+                    let mut kept: Vec<(Id, Option<u16>)> =
+                        olds.iter().map(|&c| (id, Some(c))).collect();
                     let mut resets = Vec::new();
                     if has_new {
                         let Some(free) = (base..base + count).find(|c| !olds.contains(c)) else {
@@ -414,20 +427,22 @@ impl Expander<'_> {
                     // implies it), so the older one keeps ageing and converts within `l`.
                     let hi = base + 1;
                     let younger_was_hi = young_hi.contains(&id);
-                    let (kept, resets, marker): (Vec<u16>, Vec<u16>, bool) = match (olds.len(), has_new) {
-                        (2, false) => (vec![base, hi], vec![], younger_was_hi),
-                        (2, true) => {
-                            let y = if younger_was_hi { hi } else { base };
-                            (vec![base, hi], vec![y], younger_was_hi)
-                        }
-                        (1, true) => {
-                            let free = if olds[0] == base { hi } else { base };
-                            (vec![base, hi], vec![free], free == hi)
-                        }
-                        (_, true) => (vec![base], vec![base], false),
-                        (_, false) => (olds.clone(), vec![], false),
-                    };
-                    let mut entries: Vec<(Id, Option<u16>)> = kept.iter().map(|&c| (id, Some(c))).collect();
+                    let (kept, resets, marker): (Vec<u16>, Vec<u16>, bool) =
+                        match (olds.len(), has_new) {
+                            (2, false) => (vec![base, hi], vec![], younger_was_hi),
+                            (2, true) => {
+                                let y = if younger_was_hi { hi } else { base };
+                                (vec![base, hi], vec![y], younger_was_hi)
+                            }
+                            (1, true) => {
+                                let free = if olds[0] == base { hi } else { base };
+                                (vec![base, hi], vec![free], free == hi)
+                            }
+                            (_, true) => (vec![base], vec![base], false),
+                            (_, false) => (olds.clone(), vec![], false),
+                        };
+                    let mut entries: Vec<(Id, Option<u16>)> =
+                        kept.iter().map(|&c| (id, Some(c))).collect();
                     if marker {
                         entries.push((id, None));
                     }
@@ -503,7 +518,34 @@ fn limit_diag(f: &Formula, what: String, note: String) -> Diagnostic {
 
 /// Lowers `f` over the alphabet `props` (the agent's Σ_i, in order: letter bit `k` is
 /// `props[k]`) with the transition time `step` (T).
-pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Result<Tba, Diagnostic> {
+pub fn lower(
+    f: &Formula,
+    props: &[String],
+    step: &Q,
+    limits: &TbaLimits,
+) -> Result<Tba, Diagnostic> {
+    lower_mode(f, props, step, limits, false)
+}
+
+/// [`lower`] forced to the syntactic construction (every candidate edge of every reached set of
+/// obligations, no pruning by clock values). Same language on δ-words, usually larger; for
+/// tests and comparisons.
+pub fn lower_syntactic(
+    f: &Formula,
+    props: &[String],
+    step: &Q,
+    limits: &TbaLimits,
+) -> Result<Tba, Diagnostic> {
+    lower_mode(f, props, step, limits, true)
+}
+
+fn lower_mode(
+    f: &Formula,
+    props: &[String],
+    step: &Q,
+    limits: &TbaLimits,
+    force_syntactic: bool,
+) -> Result<Tba, Diagnostic> {
     let size = f.size();
     if size > limits.max_formula_size as usize {
         return Err(Diagnostic::error(
@@ -519,7 +561,10 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
     if props.len() > 64 {
         return Err(Diagnostic::error(
             "E0405",
-            format!("the agent has {} propositions, at most 64 are supported", props.len()),
+            format!(
+                "the agent has {} propositions, at most 64 are supported",
+                props.len()
+            ),
         )
         .at(f.span, "the task of this agent"));
     }
@@ -563,12 +608,21 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
         let c = if t.clockless() {
             Copies::Clockless
         } else if is_next {
-            Copies::Single { clock: base as u16, youngest: true }
+            Copies::Single {
+                clock: base as u16,
+                youngest: true,
+            }
         } else if t.lo == 0 {
             // lower bound 0: U keeps the oldest, R the youngest
-            Copies::Single { clock: base as u16, youngest: !is_until }
+            Copies::Single {
+                clock: base as u16,
+                youngest: !is_until,
+            }
         } else if t.hi.is_none() && !is_until {
-            Copies::Single { clock: base as u16, youngest: false }
+            Copies::Single {
+                clock: base as u16,
+                youngest: false,
+            }
         } else if is_until && t.hi.is_none() {
             Copies::Pair { base: base as u16 }
         } else {
@@ -579,14 +633,20 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
                     "E0403",
                     format!("the task needs more than {MAX_CLOCKS} clocks"),
                 )
-                .at(ir.spans[id], "this bounded operator alone needs one clock per tick of its upper bound")
+                .at(
+                    ir.spans[id],
+                    "this bounded operator alone needs one clock per tick of its upper bound",
+                )
                 .with_note(format!(
                     "its upper bound is {count} ticks of δ = {}",
                     rational::display(&delta)
                 ))
                 .with_help("use bounds that are small multiples of the step, or a lower bound 0"));
             }
-            Copies::Multi { base: base as u16, count: count as u16 }
+            Copies::Multi {
+                base: base as u16,
+                count: count as u16,
+            }
         };
         let count = match c {
             Copies::Clockless => 0,
@@ -602,7 +662,10 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
             .at(f.span, "this task"));
         }
         for i in 0..count {
-            clocks.push(ClockInfo { obligation: id as Id, copy: i as u16 });
+            clocks.push(ClockInfo {
+                obligation: id as Id,
+                copy: i as u16,
+            });
         }
         copies[id] = Some(c);
     }
@@ -620,7 +683,21 @@ pub fn lower(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -> Res
         cores: Vec::new(),
         ir,
     };
-    build_graph(&mut tba, &acc_index, f, limits)?;
+    // Semantic construction first (smallest automaton); when its run states exceed the
+    // budget, fall back to the syntactic one (every candidate edge, every target location).
+    let sem_budget = state_budget(limits, tba.clocks.len()).min(SEMANTIC_STATES);
+    let first = if force_syntactic {
+        Err(None)
+    } else {
+        build_graph(&mut tba, &acc_index, f, limits, Some(sem_budget))
+    };
+    match first {
+        Ok(()) => {}
+        Err(Some(d)) => return Err(d),
+        Err(None) => build_graph(&mut tba, &acc_index, f, limits, None).map_err(|e| {
+            e.unwrap_or_else(|| limit_diag(f, "too many run states".into(), String::new()))
+        })?,
+    }
     Ok(tba)
 }
 
@@ -651,7 +728,13 @@ fn mk_core(root: bool, obligations: Vec<(Id, Option<u16>)>, ir: &Ir) -> Core {
     }
     active.sort();
     invariant.sort();
-    Core { root, obligations, invariant, active, edges: Vec::new() }
+    Core {
+        root,
+        obligations,
+        invariant,
+        active,
+        edges: Vec::new(),
+    }
 }
 
 /// The delays (in ticks) worth trying from a valuation: `1..=d` where at `d` every active
@@ -665,43 +748,64 @@ pub(crate) fn useful_delays(active: &[u16], v: &[u32], saturation: u32) -> u32 {
         .max(1)
 }
 
+/// Most run states explored (building, emptiness): 16 per allowed location, and at most
+/// 2^24 clock values in total (64 MiB), so a limit is hit long before memory runs out.
+pub fn state_budget(limits: &TbaLimits, clocks: usize) -> usize {
+    (limits.max_locations.max(1) as usize)
+        .saturating_mul(16)
+        .min((1usize << 24) / clocks.max(1))
+}
+
 /// Drops an edge when another one with the same target, clock guard and resets has a weaker
 /// letter guard (its literals are a subset). Keeps the order.
 fn drop_subsumed(edges: Vec<Edge>) -> Vec<Edge> {
-    let mut groups: HashMap<(u32, Vec<ClockGuard>, Vec<u16>), Vec<(u64, u64)>> = HashMap::new();
+    let mut groups: HashMap<EdgeKey, Vec<(u64, u64)>> = HashMap::new();
     for e in &edges {
-        groups.entry((e.target, e.guard.clone(), e.resets.clone())).or_default().push((e.pos, e.neg));
+        groups
+            .entry((e.target, e.guard.clone(), e.resets.clone()))
+            .or_default()
+            .push((e.pos, e.neg));
     }
     edges
         .into_iter()
         .filter(|e| {
             let g = &groups[&(e.target, e.guard.clone(), e.resets.clone())];
-            !g.iter().any(|&(p, n)| {
-                (p, n) != (e.pos, e.neg) && p & e.pos == p && n & e.neg == n
-            })
+            !g.iter()
+                .any(|&(p, n)| (p, n) != (e.pos, e.neg) && p & e.pos == p && n & e.neg == n)
         })
         .collect()
 }
 
-/// Builds the locations and edges that some run on a δ-word can use: the reachable run
-/// states (location, saturated valuation) are explored with every delay; the cores (sets of
-/// pending obligations) are expanded into candidate edges on first use; an edge is kept iff
-/// it is enabled in some reachable state. Dropping never-enabled edges (and so unreachable
-/// locations) does not change the set of runs.
+/// Most run states the semantic construction explores before falling back.
+pub const SEMANTIC_STATES: usize = 1 << 16;
+
+/// Builds the locations and edges.
+///
+/// Semantic (`semantic = Some(budget)`): only what some run on a δ-word can use: the
+/// reachable run states (location, saturated valuation) are explored with every delay; the
+/// cores (sets of pending obligations) are expanded into candidate edges on first use; an edge
+/// is kept iff it is enabled in some reachable state. Dropping never-enabled edges (and so
+/// unreachable locations) does not change the set of runs. `Err(None)` when more than
+/// `budget` run states are reachable.
+///
+/// Syntactic (`None`): every candidate edge of every reached core, every target location
+/// (larger, but its size does not depend on the clock values).
 fn build_graph(
     tba: &mut Tba,
     acc_index: &[Option<u8>],
     f: &Formula,
     limits: &TbaLimits,
-) -> Result<(), Diagnostic> {
+    semantic: Option<usize>,
+) -> Result<(), Option<Diagnostic>> {
     let max_loc = limits.max_locations.max(1) as usize;
-    let max_states = (limits.max_locations.max(1) as usize).saturating_mul(64);
+    let syntactic = semantic.is_none();
+    let max_states = semantic.unwrap_or(usize::MAX);
     let max_edges = EDGES_PER_LOCATION.saturating_mul(limits.max_locations.max(1) as u64);
     let full = tba.full_acceptance();
     let nclocks = tba.clocks.len();
     let sat = tba.saturation;
 
-    let mut core_ids: HashMap<(bool, Vec<(Id, Option<u16>)>), u32> = HashMap::new();
+    let mut core_ids: HashMap<(bool, Vec<Entry>), u32> = HashMap::new();
     let mut cores: Vec<Core> = vec![mk_core(true, Vec::new(), &tba.ir)];
     core_ids.insert((true, Vec::new()), 0);
     let mut protos: Vec<Option<Vec<Proto>>> = vec![None];
@@ -715,13 +819,15 @@ fn build_graph(
         ir: &tba.ir,
         copies: &tba.copies,
         acc_index,
-        budget: max_edges.saturating_mul(4).max(1 << 16),
+        // expansion steps (each may hold a partial edge in memory): at most 2^20
+        budget: max_edges.saturating_mul(2).clamp(1 << 16, 1 << 20),
     };
     let budget0 = exp.budget;
 
     let zero: Box<[u32]> = vec![0u32; nclocks].into_boxed_slice();
     let mut seen: std::collections::HashSet<(u32, Box<[u32]>)> = std::collections::HashSet::new();
-    let mut queue: std::collections::VecDeque<(u32, Box<[u32]>)> = std::collections::VecDeque::new();
+    let mut queue: std::collections::VecDeque<(u32, Box<[u32]>)> =
+        std::collections::VecDeque::new();
     seen.insert((0, zero.clone()));
     queue.push_back((0, zero));
 
@@ -741,43 +847,66 @@ fn build_graph(
                 stack.push(Req::Now(tba.ir.root));
             }
             let mut partials = Vec::new();
-            if exp.expand(Partial::default(), stack, &mut partials).is_err() {
-                return Err(limit_diag(
+            if exp
+                .expand(Partial::default(), stack, &mut partials)
+                .is_err()
+            {
+                return Err(Some(limit_diag(
                     f,
                     "too many edge combinations".into(),
-                    format!("expansion stopped after {budget0} steps ({} locations so far)", locations.len()),
-                ));
+                    format!(
+                        "expansion stopped after {budget0} steps ({} locations so far)",
+                        locations.len()
+                    ),
+                )));
             }
             let mut set = BTreeSet::new();
             for p in partials {
-              for (obls, resets) in exp.targets(&p, &young_hi) {
-                let key = (false, obls);
-                let core = match core_ids.get(&key) {
-                    Some(&c) => c,
-                    None => {
-                        let c = cores.len() as u32;
-                        cores.push(mk_core(false, key.1.clone(), &tba.ir));
-                        protos.push(None);
-                        used.push(Vec::new());
-                        core_ids.insert(key, c);
-                        c
-                    }
-                };
-                // Drop atoms implied by every pending age being ≥ 1 tick.
-                let mut guard: Vec<ClockGuard> =
-                    p.guard.iter().filter(|g| g.lo > 1 || g.hi.is_some()).cloned().collect();
-                guard.sort();
-                let keep = cores[core as usize].active.iter().copied().filter(|c| !resets.contains(c)).collect();
-                set.insert(Proto { core, acc: !p.postponed & full, pos: p.pos, neg: p.neg, guard, resets, keep });
-              }
+                for (obls, resets) in exp.targets(&p, &young_hi) {
+                    let key = (false, obls);
+                    let core = match core_ids.get(&key) {
+                        Some(&c) => c,
+                        None => {
+                            let c = cores.len() as u32;
+                            cores.push(mk_core(false, key.1.clone(), &tba.ir));
+                            protos.push(None);
+                            used.push(Vec::new());
+                            core_ids.insert(key, c);
+                            c
+                        }
+                    };
+                    // Drop atoms implied by every pending age being ≥ 1 tick.
+                    let mut guard: Vec<ClockGuard> = p
+                        .guard
+                        .iter()
+                        .filter(|g| g.lo > 1 || g.hi.is_some())
+                        .cloned()
+                        .collect();
+                    guard.sort();
+                    let keep = cores[core as usize]
+                        .active
+                        .iter()
+                        .copied()
+                        .filter(|c| !resets.contains(c))
+                        .collect();
+                    set.insert(Proto {
+                        core,
+                        acc: !p.postponed & full,
+                        pos: p.pos,
+                        neg: p.neg,
+                        guard,
+                        resets,
+                        keep,
+                    });
+                }
             }
             edge_total += set.len() as u64;
             if edge_total > max_edges {
-                return Err(limit_diag(
+                return Err(Some(limit_diag(
                     f,
                     format!("more than {max_edges} candidate edges"),
                     format!("{} locations so far", locations.len()),
-                ));
+                )));
             }
             used[ci] = vec![false; set.len()];
             protos[ci] = Some(set.into_iter().collect());
@@ -786,21 +915,25 @@ fn build_graph(
             continue;
         };
         let core = &cores[ci];
-        let dmax = if loc == 0 { 0 } else { useful_delays(&core.active, &val, sat) };
-        let dmin = if loc == 0 { 0 } else { 1 };
+        let dmax = if loc == 0 || syntactic {
+            0
+        } else {
+            useful_delays(&core.active, &val, sat)
+        };
+        let dmin = if loc == 0 || syntactic { 0 } else { 1 };
         for d in dmin..=dmax {
             let mut v = val.clone();
             for &c in &core.active {
                 let x = &mut v[c as usize];
                 *x = x.saturating_add(d).min(sat);
             }
-            if core.invariant.iter().any(|&(c, h)| v[c as usize] > h) {
+            if !syntactic && core.invariant.iter().any(|&(c, h)| v[c as usize] > h) {
                 break; // larger delays violate it too
             }
             'edges: for (k, e) in ps.iter().enumerate() {
                 for g in &e.guard {
                     let x = v[g.clock as usize];
-                    if x < g.lo || g.hi.is_some_and(|h| x > h) {
+                    if !syntactic && (x < g.lo || g.hi.is_some_and(|h| x > h)) {
                         continue 'edges;
                     }
                 }
@@ -809,30 +942,35 @@ fn build_graph(
                     Some(&l) => l,
                     None => {
                         if locations.len() >= max_loc {
-                            return Err(limit_diag(
+                            return Err(Some(limit_diag(
                                 f,
                                 format!("more than {max_loc} locations"),
-                                format!("{} clocks, δ = {}", nclocks, rational::display(&tba.delta)),
-                            ));
+                                format!(
+                                    "{} clocks, δ = {}",
+                                    nclocks,
+                                    rational::display(&tba.delta)
+                                ),
+                            )));
                         }
                         let l = locations.len() as u32;
-                        locations.push(Location { core: e.core, acc: e.acc });
+                        locations.push(Location {
+                            core: e.core,
+                            acc: e.acc,
+                        });
                         loc_ids.insert((e.core, e.acc), l);
                         l
                     }
                 };
                 let mut w = vec![0u32; nclocks].into_boxed_slice();
-                for &c in &e.keep {
-                    w[c as usize] = v[c as usize];
+                if !syntactic {
+                    for &c in &e.keep {
+                        w[c as usize] = v[c as usize];
+                    }
                 }
                 let st = (tloc, w);
                 if !seen.contains(&st) {
                     if seen.len() >= max_states {
-                        return Err(limit_diag(
-                            f,
-                            format!("more than {max_states} run states (location and clock values)"),
-                            format!("{} locations, {} clocks", locations.len(), nclocks),
-                        ));
+                        return Err(None);
                     }
                     seen.insert(st.clone());
                     queue.push_back(st);
@@ -942,14 +1080,23 @@ fn build_graph(
 impl Tba {
     /// Whether a core entry is the order marker of a `Copies::Pair` obligation.
     pub fn is_marker(&self, id: Id, clock: Option<u16>) -> bool {
-        clock.is_none() && matches!(self.copies.get(id as usize), Some(Some(Copies::Pair { .. })))
+        clock.is_none()
+            && matches!(
+                self.copies.get(id as usize),
+                Some(Some(Copies::Pair { .. }))
+            )
     }
 
     /// Text of a core entry: `formula @clock`, or the order marker.
     pub fn entry_text(&self, id: Id, clock: Option<u16>) -> String {
         match (clock, self.copies.get(id as usize)) {
             (None, Some(Some(Copies::Pair { base }))) => {
-                let c = self.clock_map.get(*base as usize + 1).copied().flatten().unwrap_or(base + 1);
+                let c = self
+                    .clock_map
+                    .get(*base as usize + 1)
+                    .copied()
+                    .flatten()
+                    .unwrap_or(base + 1);
                 format!("(younger copy of {} on c{c})", self.ir.show(id))
             }
             (Some(c), _) => format!("{} @c{c}", self.ir.show(id)),
@@ -975,7 +1122,11 @@ impl Tba {
         if !t.is_integer() || *t.numer() <= 0 {
             return None;
         }
-        Some(u32::try_from(*t.numer()).unwrap_or(u32::MAX).min(self.saturation))
+        Some(
+            u32::try_from(*t.numer())
+                .unwrap_or(u32::MAX)
+                .min(self.saturation),
+        )
     }
 
     fn zero(&self) -> Box<[u32]> {
@@ -1013,14 +1164,20 @@ impl Tba {
             for &c in &e.keep {
                 w[c as usize] = v[c as usize];
             }
-            out.push(TbaState { loc: e.target, clocks: w });
+            out.push(TbaState {
+                loc: e.target,
+                clocks: w,
+            });
         }
     }
 
     /// The states after reading position 0 with `letter`.
     pub fn initial_states(&self, letter: Letter) -> Vec<TbaState> {
         let mut out = Vec::new();
-        let s = TbaState { loc: 0, clocks: self.zero() };
+        let s = TbaState {
+            loc: 0,
+            clocks: self.zero(),
+        };
         self.step_ticks(&s, 0, letter, &mut out);
         out.sort();
         out.dedup();
@@ -1079,7 +1236,7 @@ pub fn check_task(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -
         Ok(t) => t,
         Err(d) => return vec![d],
     };
-    let budget = (limits.max_locations as usize).saturating_mul(64).max(1 << 16);
+    let budget = state_budget(limits, tba.clocks.len());
     match super::search::witness_limited(&tba, budget) {
         Ok(Some(_)) => Vec::new(),
         Ok(None) => vec![Diagnostic::error("E0410", "the task is unsatisfiable: no timed word satisfies it")

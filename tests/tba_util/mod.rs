@@ -53,7 +53,13 @@ pub fn cl(lo: i128, hi: Option<i128>) -> Interval {
     iv(q(lo), true, hi.map(q), hi.is_some())
 }
 pub fn iv(lo: Q, lo_closed: bool, hi: Option<Q>, hi_closed: bool) -> Interval {
-    Interval { lo, lo_closed, hi_closed: hi.is_some() && hi_closed, hi, span: Span::new(0, 1) }
+    Interval {
+        lo,
+        lo_closed,
+        hi_closed: hi.is_some() && hi_closed,
+        hi,
+        span: Span::new(0, 1),
+    }
 }
 pub fn inf() -> Interval {
     cl(0, None)
@@ -69,14 +75,23 @@ pub fn props(names: &[&str]) -> Vec<String> {
 /// A lasso word from letters (space-separated props per position, "" for none), integer
 /// times, loop start and period, all in time units.
 pub fn word(letters: &[&str], times: &[i128], loop_start: usize, period: i128) -> LassoWord {
-    word_q(letters, &times.iter().map(|t| q(*t)).collect::<Vec<_>>(), loop_start, q(period))
+    word_q(
+        letters,
+        &times.iter().map(|t| q(*t)).collect::<Vec<_>>(),
+        loop_start,
+        q(period),
+    )
 }
 
 pub fn word_q(letters: &[&str], times: &[Q], loop_start: usize, period: Q) -> LassoWord {
     LassoWord {
         letters: letters
             .iter()
-            .map(|l| l.split_whitespace().map(|s| s.to_string()).collect::<BTreeSet<_>>())
+            .map(|l| {
+                l.split_whitespace()
+                    .map(|s| s.to_string())
+                    .collect::<BTreeSet<_>>()
+            })
             .collect(),
         times: times.to_vec(),
         loop_start,

@@ -1,0 +1,126 @@
+//! Build time and size of the MITL → TBA lowering. `cargo bench --bench tba`.
+//! Prints a table (median of repeated builds); figures go in docs/PERFORMANCE.md `## TBA`.
+
+use mitlc::mitl::formula::{Formula, FormulaKind, Interval};
+use mitlc::mitl::{lower, TbaLimits};
+use mitlc::rational::{q, ratio, Q};
+use mitlc::span::Span;
+use std::time::{Duration, Instant};
+
+fn mk(kind: FormulaKind) -> Formula {
+    Formula::new(kind, Span::new(0, 1))
+}
+fn prop(n: &str) -> Formula {
+    mk(FormulaKind::Prop(n.into()))
+}
+fn iv(lo: Q, hi: Option<Q>) -> Interval {
+    Interval {
+        lo,
+        lo_closed: true,
+        hi_closed: hi.is_some(),
+        hi,
+        span: Span::new(0, 1),
+    }
+}
+fn ev(i: Interval, a: Formula) -> Formula {
+    mk(FormulaKind::Eventually(i, Box::new(a)))
+}
+fn alw(i: Interval, a: Formula) -> Formula {
+    mk(FormulaKind::Always(i, Box::new(a)))
+}
+fn and(a: Formula, b: Formula) -> Formula {
+    mk(FormulaKind::And(Box::new(a), Box::new(b)))
+}
+fn imp(a: Formula, b: Formula) -> Formula {
+    mk(FormulaKind::Implies(Box::new(a), Box::new(b)))
+}
+
+fn bench(name: &str, f: &Formula, props: &[String], step: Q) {
+    let limits = TbaLimits::default();
+    let t0 = Instant::now();
+    let first = lower(f, props, &step, &limits);
+    let once = t0.elapsed();
+    match first {
+        Err(d) => println!(
+            "| {name} | limit: {} ({}) | | | {:.3} |",
+            d.code,
+            d.message,
+            once.as_secs_f64() * 1e3
+        ),
+        Ok(tba) => {
+            // repeat for about 0.3 s, at least 3 times
+            let reps = ((0.3 / once.as_secs_f64().max(1e-7)) as usize).clamp(3, 2000);
+            let mut times: Vec<Duration> = Vec::with_capacity(reps);
+            for _ in 0..reps {
+                let t = Instant::now();
+                let _ = lower(f, props, &step, &limits);
+                times.push(t.elapsed());
+            }
+            times.sort();
+            let med = times[times.len() / 2];
+            println!(
+                "| {name} | {} | {} | {} | {:.3} |",
+                tba.locations.len(),
+                tba.edge_count(),
+                tba.clocks.len(),
+                med.as_secs_f64() * 1e3
+            );
+        }
+    }
+}
+
+fn main() {
+    println!("| formula | locations | edges | clocks | build time (ms, median) |");
+    println!("|---|---|---|---|---|");
+    // Paper's tasks, T = 3.
+    bench(
+        "F[15,27] red (T=3)",
+        &ev(iv(q(15), Some(q(27))), prop("red")),
+        &["red".into()],
+        q(3),
+    );
+    bench(
+        "F[7.5,22] green (T=3)",
+        &ev(iv(ratio(15, 2).unwrap(), Some(q(22))), prop("green")),
+        &["green".into()],
+        q(3),
+    );
+    bench(
+        "F[0,19] grey (T=3)",
+        &ev(iv(q(0), Some(q(19))), prop("grey")),
+        &["grey".into()],
+        q(3),
+    );
+    // Conjunctions of bounded eventualities.
+    for n in 1..=10 {
+        let names: Vec<String> = (1..=n).map(|i| format!("p{i}")).collect();
+        let mut f = ev(iv(q(0), Some(q(2))), prop(&names[0]));
+        for nm in &names[1..] {
+            f = and(f, ev(iv(q(0), Some(q(2))), prop(nm)));
+        }
+        bench(&format!("F[0,2]p1 && ... && F[0,2]p{n}"), &f, &names, q(1));
+    }
+    // Response with growing deadlines (δ = 1).
+    let pq: Vec<String> = vec!["p".into(), "q".into()];
+    for b in [2i128, 4, 8, 16, 32, 64] {
+        let f = alw(
+            iv(q(0), None),
+            imp(prop("p"), ev(iv(q(0), Some(q(b))), prop("q"))),
+        );
+        bench(&format!("G(p -> F[0,{b}] q)"), &f, &pq, q(1));
+    }
+    for b in [2i128, 4, 8, 16, 32, 64] {
+        let f = alw(
+            iv(q(0), None),
+            imp(prop("p"), ev(iv(q(1), Some(q(b))), prop("q"))),
+        );
+        bench(&format!("G(p -> F[1,{b}] q)"), &f, &pq, q(1));
+    }
+    for b in [2i128, 4, 8, 16, 32, 64] {
+        let f = alw(
+            iv(q(0), None),
+            imp(prop("p"), ev(iv(q(b / 2), Some(q(b))), prop("q"))),
+        );
+        bench(&format!("G(p -> F[{},{b}] q)", b / 2), &f, &pq, q(1));
+    }
+}
