@@ -2,7 +2,7 @@
 //! Prints a table (median of repeated builds); figures go in docs/PERFORMANCE.md `## TBA`.
 
 use mitlc::mitl::formula::{Formula, FormulaKind, Interval};
-use mitlc::mitl::{lower, TbaLimits};
+use mitlc::mitl::{lower, TbaLimits, TimedAutomaton};
 use mitlc::rational::{q, ratio, Q};
 use mitlc::span::Span;
 use std::time::{Duration, Instant};
@@ -69,6 +69,42 @@ fn bench(name: &str, f: &Formula, props: &[String], step: Q) {
     }
 }
 
+/// `successors` throughput: a deterministic pseudo-random walk over reachable states (delay
+/// `step`, random letters), restarting from the initial states when a run dies.
+fn successors_rate(name: &str, f: &Formula, props: &[String], step: Q) {
+    let Ok(tba) = lower(f, props, &step, &TbaLimits::default()) else {
+        return;
+    };
+    let nletters = 1u64 << props.len();
+    let mut seed: u64 = 0x9e3779b97f4a7c15;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let calls = 1_000_000;
+    let mut cur = tba.initial(0);
+    let mut produced = 0usize;
+    let t = Instant::now();
+    for _ in 0..calls {
+        if cur.is_empty() {
+            cur = tba.initial(rnd() % nletters);
+            continue;
+        }
+        let s = &cur[(rnd() as usize) % cur.len()];
+        let next = tba.successors(s, &step, rnd() % nletters);
+        produced += next.len();
+        cur = next;
+    }
+    let dt = t.elapsed();
+    println!(
+        "| {name} | {:.0} ns per call | {:.2} successors per call |",
+        dt.as_secs_f64() * 1e9 / calls as f64,
+        produced as f64 / calls as f64
+    );
+}
+
 fn main() {
     println!("| formula | locations | edges | clocks | build time (ms, median) |");
     println!("|---|---|---|---|---|");
@@ -123,4 +159,16 @@ fn main() {
         );
         bench(&format!("G(p -> F[{},{b}] q)", b / 2), &f, &pq, q(1));
     }
+    println!();
+    println!("| successors (delay T) | time | output |");
+    println!("|---|---|---|");
+    successors_rate("F[15,27] red (T=3)", &ev(iv(q(15), Some(q(27))), prop("red")), &["red".into()], q(3));
+    successors_rate(
+        "F[7.5,22] green (T=3)",
+        &ev(iv(ratio(15, 2).unwrap(), Some(q(22))), prop("green")),
+        &["green".into()],
+        q(3),
+    );
+    let f = alw(iv(q(0), None), imp(prop("p"), ev(iv(q(1), Some(q(4))), prop("q"))));
+    successors_rate("G(p -> F[1,4] q) (T=1)", &f, &pq, q(1));
 }

@@ -1118,15 +1118,13 @@ impl Tba {
 
     /// A delay as a number of ticks, saturated; `None` unless a positive multiple of δ.
     pub fn delay_ticks(&self, delay: &Q) -> Option<u32> {
-        let t = rational::div(delay, &self.delta)?;
-        if !t.is_integer() || *t.numer() <= 0 {
+        // delay / δ = (dn·δd) / (dd·δn), without the gcd of a rational division.
+        let x = delay.numer().checked_mul(*self.delta.denom())?;
+        let y = delay.denom().checked_mul(*self.delta.numer())?;
+        if y <= 0 || x <= 0 || x % y != 0 {
             return None;
         }
-        Some(
-            u32::try_from(*t.numer())
-                .unwrap_or(u32::MAX)
-                .min(self.saturation),
-        )
+        Some(u32::try_from(x / y).unwrap_or(u32::MAX).min(self.saturation))
     }
 
     fn zero(&self) -> Box<[u32]> {
