@@ -517,3 +517,28 @@ fn limits_are_reported() {
     let d = check_task(&f, &props(&["p", "q"]), &q(1), &TbaLimits::default());
     assert_eq!(d[0].code, "E0403");
 }
+
+#[test]
+fn every_code_of_the_lowering_has_its_doc() {
+    // The codes src/mitl emits (grep "E04\|W04" src/mitl); each needs docs/errors/CODE.md whose
+    // first line is `# CODE: title`.
+    let src: String = ["ir.rs", "tba.rs", "search.rs", "eval.rs", "export.rs"]
+        .iter()
+        .map(|f| std::fs::read_to_string(format!("{}/src/mitl/{f}", env!("CARGO_MANIFEST_DIR"))).unwrap())
+        .collect();
+    let mut codes: Vec<String> = Vec::new();
+    for (i, _) in src.match_indices('"') {
+        let rest = &src[i + 1..];
+        if rest.len() > 6 && (rest.starts_with("E04") || rest.starts_with("W04")) && rest.as_bytes()[5] == b'"' {
+            codes.push(rest[..5].to_string());
+        }
+    }
+    codes.sort();
+    codes.dedup();
+    assert!(codes.len() >= 8, "{codes:?}");
+    for c in codes {
+        let path = format!("{}/docs/errors/{c}.md", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|_| panic!("missing {path}"));
+        assert!(text.starts_with(&format!("# {c}: ")), "{path}: first line");
+    }
+}
