@@ -162,13 +162,21 @@ fn main() {
     println!();
     println!("| successors (delay T) | time | output |");
     println!("|---|---|---|");
-    successors_rate("F[15,27] red (T=3)", &ev(iv(q(15), Some(q(27))), prop("red")), &["red".into()], q(3));
+    successors_rate(
+        "F[15,27] red (T=3)",
+        &ev(iv(q(15), Some(q(27))), prop("red")),
+        &["red".into()],
+        q(3),
+    );
     successors_rate(
         "F[7.5,22] green (T=3)",
         &ev(iv(ratio(15, 2).unwrap(), Some(q(22))), prop("green")),
         &["green".into()],
         q(3),
     );
-    let f = alw(iv(q(0), None), imp(prop("p"), ev(iv(q(1), Some(q(4))), prop("q"))));
+    let f = alw(
+        iv(q(0), None),
+        imp(prop("p"), ev(iv(q(1), Some(q(4))), prop("q"))),
+    );
     successors_rate("G(p -> F[1,4] q) (T=1)", &f, &pq, q(1));
 }

@@ -524,12 +524,17 @@ fn every_code_of_the_lowering_has_its_doc() {
     // first line is `# CODE: title`.
     let src: String = ["ir.rs", "tba.rs", "search.rs", "eval.rs", "export.rs"]
         .iter()
-        .map(|f| std::fs::read_to_string(format!("{}/src/mitl/{f}", env!("CARGO_MANIFEST_DIR"))).unwrap())
+        .map(|f| {
+            std::fs::read_to_string(format!("{}/src/mitl/{f}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+        })
         .collect();
     let mut codes: Vec<String> = Vec::new();
     for (i, _) in src.match_indices('"') {
         let rest = &src[i + 1..];
-        if rest.len() > 6 && (rest.starts_with("E04") || rest.starts_with("W04")) && rest.as_bytes()[5] == b'"' {
+        if rest.len() > 6
+            && (rest.starts_with("E04") || rest.starts_with("W04"))
+            && rest.as_bytes()[5] == b'"'
+        {
             codes.push(rest[..5].to_string());
         }
     }
@@ -541,4 +546,23 @@ fn every_code_of_the_lowering_has_its_doc() {
         let text = std::fs::read_to_string(&path).unwrap_or_else(|_| panic!("missing {path}"));
         assert!(text.starts_with(&format!("# {c}: ")), "{path}: first line");
     }
+}
+
+#[test]
+fn tasks_only_satisfiable_off_the_step_grid_warn() {
+    use mitlc::mitl::witness_with_step;
+    // δ = 0.5 but every run has time stamps 0, 3, 6, 9, ...: none lies in [7.5, 8].
+    let f = ev(iv(half(15), true, Some(q(8)), true), p("green"));
+    let d = check_task(&f, &props(&["green"]), &q(3), &TbaLimits::default());
+    assert_eq!(d.len(), 1, "{d:?}");
+    assert_eq!((d[0].code, d[0].is_error()), ("W0402", false));
+    // The paper's green task is reachable on the grid (time 9).
+    let f = ev(iv(half(15), true, Some(q(22)), true), p("green"));
+    assert!(check_task(&f, &props(&["green"]), &q(3), &TbaLimits::default()).is_empty());
+    let tba = lower(&f, &props(&["green"]), &q(3), &TbaLimits::default()).unwrap();
+    let w = witness_with_step(&tba, &q(3), 1 << 20).unwrap().unwrap();
+    assert!(holds(&f, &w) && accepts(&tba, &w));
+    assert!(w.times.windows(2).all(|t| t[1] - t[0] == q(3)), "{w:?}");
+    let n = w.len();
+    assert_eq!(w.times[w.loop_start] + w.period - w.times[n - 1], q(3));
 }

@@ -10,7 +10,7 @@ pub mod tba;
 pub mod word;
 
 pub use ir::delta;
-pub use search::{accepts, witness, witness_limited};
+pub use search::{accepts, witness, witness_limited, witness_with_step};
 pub use tba::{check_task, lower, lower_syntactic, Tba, TbaLimits, TbaState};
 
 use crate::rational::Q;

@@ -293,6 +293,31 @@ pub fn witness(tba: &Tba) -> Option<LassoWord> {
 
 /// Like [`witness`], `Err(n)` when more than `max_states` states are reachable.
 pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>, usize> {
+    witness_impl(tba, max_states, None)
+}
+
+/// Like [`witness_limited`], over the words whose consecutive time stamps are exactly `step`
+/// apart (the robots' runs, Def. 9); `Ok(None)` also when `step` is not a multiple of δ.
+pub fn witness_with_step(
+    tba: &Tba,
+    step: &Q,
+    max_states: usize,
+) -> Result<Option<LassoWord>, usize> {
+    let Some(t) = tba.delay_ticks(step) else {
+        return Ok(None);
+    };
+    // exact number of ticks (delay_ticks saturates, which is right for exploring)
+    let Some(exact) = rational::div(step, &tba.delta).map(|x| *x.numer()) else {
+        return Ok(None);
+    };
+    witness_impl(tba, max_states, Some((t, exact)))
+}
+
+fn witness_impl(
+    tba: &Tba,
+    max_states: usize,
+    fixed: Option<(u32, i128)>,
+) -> Result<Option<LassoWord>, usize> {
     let zero = TbaState {
         loc: 0,
         clocks: vec![0; tba.clocks.len()].into_boxed_slice(),
@@ -332,7 +357,11 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
                 &s.clocks,
                 tba.saturation,
             );
-            for d in 1..=dmax {
+            let (dmin, dmax) = match fixed {
+                Some((t, _)) => (t, t),
+                None => (1, dmax),
+            };
+            for d in dmin..=dmax {
                 for &a in letters.iter() {
                     tmp.clear();
                     tba.step_ticks(s, d, a, &mut tmp);
@@ -402,7 +431,7 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
     let label = |(v, i): (u32, usize)| g.adj[v as usize][i].1;
     for &st in &prefix {
         let (d, a) = label(st);
-        t += d as i128;
+        t += fixed.map_or(d as i128, |(_, x)| x);
         letters.push(name(a));
         times.push(rational::q(t) * tba.delta);
     }
@@ -410,8 +439,9 @@ pub fn witness_limited(tba: &Tba, max_states: usize) -> Result<Option<LassoWord>
     let mut period: i128 = 0;
     for &st in &cycle {
         let (d, a) = label(st);
-        t += d as i128;
-        period += d as i128;
+        let d = fixed.map_or(d as i128, |(_, x)| x);
+        t += d;
+        period += d;
         letters.push(name(a));
         times.push(rational::q(t) * tba.delta);
     }

@@ -1124,7 +1124,11 @@ impl Tba {
         if y <= 0 || x <= 0 || x % y != 0 {
             return None;
         }
-        Some(u32::try_from(x / y).unwrap_or(u32::MAX).min(self.saturation))
+        Some(
+            u32::try_from(x / y)
+                .unwrap_or(u32::MAX)
+                .min(self.saturation),
+        )
     }
 
     fn zero(&self) -> Box<[u32]> {
@@ -1236,7 +1240,20 @@ pub fn check_task(f: &Formula, props: &[String], step: &Q, limits: &TbaLimits) -
     };
     let budget = state_budget(limits, tba.clocks.len());
     match super::search::witness_limited(&tba, budget) {
-        Ok(Some(_)) => Vec::new(),
+        Ok(Some(_)) => match super::search::witness_with_step(&tba, step, budget) {
+            Ok(Some(_)) | Err(_) => Vec::new(),
+            Ok(None) => vec![Diagnostic::warning(
+                "W0402",
+                "no run whose steps all last T satisfies the task",
+            )
+            .at(f.span, "satisfiable only with other gaps between events")
+            .with_note(format!(
+                "every transition lasts T = {}; the task needs events at times that are not multiples of T (δ = {})",
+                rational::display(step),
+                rational::display(&tba.delta)
+            ))
+            .with_help("align the interval bounds with multiples of the step T, or shorten T")],
+        },
         Ok(None) => vec![Diagnostic::error("E0410", "the task is unsatisfiable: no timed word satisfies it")
             .at(f.span, "no run can satisfy this formula")
             .with_note(format!(
