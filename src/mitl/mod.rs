@@ -10,8 +10,8 @@ pub mod tba;
 pub mod word;
 
 pub use ir::delta;
-pub use search::{accepts, witness, witness_limited};
-pub use tba::{check_task, lower, Tba, TbaLimits, TbaState};
+pub use search::{accepts, witness, witness_limited, witness_with_step};
+pub use tba::{check_task, lower, lower_syntactic, Tba, TbaLimits, TbaState};
 
 use crate::rational::Q;
 use std::fmt::Debug;
