@@ -4,7 +4,10 @@
 //!
 //! The normal run checks 1,200 formulas × 10 words = 12,000 cases with small bounds. The
 //! ignored test `differential_long` (run with `cargo test --test tba_differential -- --ignored`)
-//! checks 10,000 formulas × 20 words with larger bounds (use `--release`: several minutes).
+//! checks 10,000 formulas × 20 words with larger bounds (use `--release`: about 8 minutes).
+//! There, formulas whose automaton exceeds a size limit (E0402/E0403) or whose emptiness check
+//! exceeds its state budget are skipped and counted; both must stay under 1 % (last run:
+//! 37 and 28 of 10,000, and 198,700 agreeing cases).
 
 mod tba_util;
 
@@ -165,7 +168,7 @@ fn check_one(
         }
     };
     counts.formulas += 1;
-    if counts.formulas % 1000 == 0 {
+    if counts.formulas.is_multiple_of(1000) {
         eprintln!("  {} formulas checked", counts.formulas);
     }
     // The emptiness check explores every run state; formulas whose state space exceeds the
