@@ -11,6 +11,9 @@ mod items;
 pub mod names;
 mod regions;
 pub mod summary;
+pub mod tasks;
+
+pub use tasks::check_tasks;
 
 use crate::ast::{self, File};
 use crate::diag::{self, Diagnostic};

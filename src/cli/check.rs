@@ -49,7 +49,15 @@ pub fn run(args: &Args) -> i32 {
                 continue;
             }
         };
-        let out = check::check(&src);
+        let mut out = check::check(&src);
+        if let Some(m) = &out.model {
+            let tasks = check::check_tasks(m);
+            if diag::has_errors(&tasks) {
+                out.model = None;
+            }
+            out.diagnostics.extend(tasks);
+            diag::sort(&mut out.diagnostics);
+        }
         let summary = out.model.as_ref().map(Summary::of);
         if diag::has_errors(&out.diagnostics) {
             status = 1;

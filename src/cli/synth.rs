@@ -54,7 +54,12 @@ pub fn run(args: &Args) -> i32 {
             return 2;
         }
     };
-    let out = check::check(&src);
+    let mut out = check::check(&src);
+    if let Some(m) = &out.model {
+        // A task no timed word satisfies is explained before any ROCP is solved.
+        out.diagnostics.extend(check::check_tasks(m));
+        diag::sort(&mut out.diagnostics);
+    }
     if !out.diagnostics.is_empty() {
         eprint!("{}", render::render(&name, &src, &out.diagnostics, color));
     }

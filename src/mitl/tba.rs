@@ -165,10 +165,23 @@ pub struct Tba {
 }
 
 /// A run state: location and clock values in ticks (saturated; unused clocks are 0).
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct TbaState {
     pub loc: u32,
     pub clocks: Box<[u32]>,
+}
+
+impl std::fmt::Debug for TbaState {
+    /// Compact: the location and the clocks that are not 0, in ticks of δ: `l2 c0=6 c3=1`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "l{}", self.loc)?;
+        for (i, c) in self.clocks.iter().enumerate() {
+            if *c != 0 {
+                write!(f, " c{i}={c}")?;
+            }
+        }
+        Ok(())
+    }
 }
 
 // ---------------------------------------------------------------------------------------
