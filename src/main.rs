@@ -30,6 +30,23 @@ enum Command {
 }
 
 fn main() {
+    // Writing to a closed pipe (`mitlc ... | head`) ends the program quietly, as for any Unix
+    // tool; any other panic is a bug and is reported as an internal error (exit 2).
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default_hook(info);
+        eprintln!("mitlc: internal error (this is a bug; please report it with the input)");
+        std::process::exit(2);
+    }));
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

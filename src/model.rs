@@ -215,3 +215,36 @@ pub enum DynKind {
     Norm(Box<DynExpr>),
     Dot(Box<DynExpr>, Box<DynExpr>),
 }
+
+impl DynExpr {
+    /// The expression as text in the spec's syntax, fully parenthesized, neighbour slot `k`
+    /// written `names[k]` (or `nbr{k}` when no name is given). Reads back to the same value.
+    pub fn to_text(&self, names: &[&str]) -> String {
+        let t = |e: &DynExpr| e.to_text(names);
+        match &self.kind {
+            DynKind::Const(c) => {
+                if *c < 0.0 {
+                    format!("({c:?})")
+                } else {
+                    format!("{c:?}")
+                }
+            }
+            DynKind::SelfPos => "x".into(),
+            DynKind::Neighbour(k) => names
+                .get(*k)
+                .map(|s| s.to_string())
+                .unwrap_or_else(|| format!("nbr{k}")),
+            DynKind::Vec(a, b) => format!("({}, {})", t(a), t(b)),
+            DynKind::Comp(a, c) => format!("{}.{}", t(a), if *c == 0 { "x" } else { "y" }),
+            DynKind::Neg(a) => format!("(-{})", t(a)),
+            DynKind::Add(a, b) => format!("({} + {})", t(a), t(b)),
+            DynKind::Sub(a, b) => format!("({} - {})", t(a), t(b)),
+            DynKind::Mul(a, b) => format!("({} * {})", t(a), t(b)),
+            DynKind::Div(a, b) => format!("({} / {})", t(a), t(b)),
+            DynKind::Pow(a, n) => format!("({}^{n})", t(a)),
+            DynKind::Func(f, a) => format!("{}({})", f.name(), t(a)),
+            DynKind::Norm(a) => format!("norm({})", t(a)),
+            DynKind::Dot(a, b) => format!("dot({}, {})", t(a), t(b)),
+        }
+    }
+}

@@ -1,12 +1,246 @@
-//! `mitlc lower` (stub).
+//! `mitlc lower FILE --agent A --cell Q,R --dir N`: one transition lowered to its ROCP
+//! (SEMANTICS §6), solved, and printed: dimensions, constraints, tightening radii, the sound
+//! bounds M, L, L̄ of the dynamics over the transition's local domain, and the solution.
+//! `--emit json` exports the complete instance (schema in docs/rocp-json.md).
+
+use mitlc::check;
+use mitlc::diag::{self, Diagnostic};
+use mitlc::dynamics::{self, Compiled};
+use mitlc::geometry::{Dir, Hex};
+use mitlc::render;
+use mitlc::rocp;
+use std::fmt::Write;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Emit {
+    Text,
+    Json,
+}
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Input file.
-    pub file: Option<std::path::PathBuf>,
+    /// The spec (`.mitlsys`).
+    pub file: PathBuf,
+    /// The agent, by name.
+    #[arg(long)]
+    pub agent: String,
+    /// The source cell, axial coordinates `Q,R` (default: the agent's start cell).
+    #[arg(long, value_name = "Q,R", allow_hyphen_values = true)]
+    pub cell: Option<String>,
+    /// The direction: N, NE, SE, S, SW, NW or the paper's index 1..6.
+    #[arg(long)]
+    pub dir: String,
+    /// The neighbours' cells in `Agent::neighbours` order, `Q,R;Q,R;...` (default: their start
+    /// cells). The agent starts at its cell's centre and the neighbours at theirs.
+    #[arg(long, value_name = "Q,R;...", allow_hyphen_values = true)]
+    pub neighbours: Option<String>,
+    /// Start from the agents' start positions instead of the cell centres (the k = 0 ROCP).
+    #[arg(long)]
+    pub from_start: bool,
+    #[arg(long, value_enum, default_value_t = Emit::Text)]
+    pub emit: Emit,
 }
 
-pub fn run(_args: &Args) -> i32 {
-    eprintln!("mitlc lower: not built yet");
-    2
+fn parse_cell(s: &str) -> Option<Hex> {
+    let (q, r) = s
+        .trim()
+        .trim_matches(|c| c == '(' || c == ')')
+        .split_once(',')?;
+    Some(Hex::new(q.trim().parse().ok()?, r.trim().parse().ok()?))
+}
+
+fn parse_dir(s: &str) -> Option<Dir> {
+    Dir::from_name(s.trim()).or_else(|| s.trim().parse::<u8>().ok().and_then(Dir::from_index))
+}
+
+pub fn run(args: &Args) -> i32 {
+    let color = std::io::stderr().is_terminal();
+    let name = args.file.display().to_string();
+    let src = match std::fs::read_to_string(&args.file) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("mitlc lower: cannot read `{name}`: {e}");
+            return 2;
+        }
+    };
+    let out = check::check(&src);
+    if diag::has_errors(&out.diagnostics) {
+        eprint!("{}", render::render(&name, &src, &out.diagnostics, color));
+        return 1;
+    }
+    let Some(model) = out.model else { return 1 };
+    let Some(i) = model.agents.iter().position(|a| a.name == args.agent) else {
+        let names: Vec<&str> = model.agents.iter().map(|a| a.name.as_str()).collect();
+        eprintln!(
+            "mitlc lower: no agent `{}` (the agents are {})",
+            args.agent,
+            names.join(", ")
+        );
+        return 2;
+    };
+    let ag = &model.agents[i];
+    let cell = match &args.cell {
+        None => ag.start_cell,
+        Some(s) => match parse_cell(s) {
+            Some(h) => h,
+            None => {
+                eprintln!("mitlc lower: `--cell {s}` is not `Q,R` with integers Q and R");
+                return 2;
+            }
+        },
+    };
+    let Some(dir) = parse_dir(&args.dir) else {
+        eprintln!(
+            "mitlc lower: `--dir {}` is not one of N, NE, SE, S, SW, NW or 1..6",
+            args.dir
+        );
+        return 2;
+    };
+    let context: Vec<Hex> = match &args.neighbours {
+        None => ag
+            .neighbours
+            .iter()
+            .map(|&j| model.agents[j].start_cell)
+            .collect(),
+        Some(s) => {
+            let cells: Option<Vec<Hex>> = s
+                .split(';')
+                .filter(|x| !x.trim().is_empty())
+                .map(parse_cell)
+                .collect();
+            match cells {
+                Some(c) if c.len() == ag.neighbours.len() => c,
+                _ => {
+                    eprintln!(
+                        "mitlc lower: `--neighbours` needs {} cells `Q,R` separated by `;` (the neighbours of `{}` in order: {})",
+                        ag.neighbours.len(),
+                        ag.name,
+                        ag.neighbours.iter().map(|&j| model.agents[j].name.as_str()).collect::<Vec<_>>().join(", ")
+                    );
+                    return 2;
+                }
+            }
+        }
+    };
+    let (x0, nbr_pos): ([f64; 2], Vec<[f64; 2]>) = if args.from_start {
+        (
+            ag.start,
+            ag.neighbours
+                .iter()
+                .map(|&j| model.agents[j].start)
+                .collect(),
+        )
+    } else {
+        (
+            model.grid.center(cell),
+            context.iter().map(|c| model.grid.center(*c)).collect(),
+        )
+    };
+    let compiled: Vec<Compiled> = model.agents.iter().map(Compiled::for_agent).collect();
+    let fail = |d: Diagnostic| {
+        eprint!(
+            "{}",
+            render::render(&name, &src, std::slice::from_ref(&d), color)
+        );
+        1
+    };
+    let tight =
+        match mitlc::synth::oracle::tightening(&model, &compiled, i, cell, dir, &context, x0, 0) {
+            Ok(t) => t,
+            Err(e) => {
+                return fail(
+                    Diagnostic::error(
+                        "E0501",
+                        format!(
+                            "no sound bound of the dynamics of `{}` for the robust tightening: {e}",
+                            ag.name
+                        ),
+                    )
+                    .at(ag.dynamics.span, "these dynamics"),
+                )
+            }
+        };
+    let p = match rocp::build(&model, i, x0, cell, dir, 0, &nbr_pos, tight) {
+        Ok(p) => p,
+        Err(d) => return fail(d),
+    };
+    let names: Vec<&str> = ag
+        .neighbours
+        .iter()
+        .map(|&j| model.agents[j].name.as_str())
+        .collect();
+    // f alone (the input enters as `+ u`), in the spec's syntax.
+    let dyn_text = ag.dynamics.coupling.to_text(&names);
+    match args.emit {
+        Emit::Json => {
+            let v = rocp::instance_json(&p, &dyn_text);
+            match serde_json::to_string_pretty(&v) {
+                Ok(s) => println!("{s}"),
+                Err(e) => {
+                    eprintln!("mitlc lower: internal error: {e}");
+                    return 2;
+                }
+            }
+            0
+        }
+        Emit::Text => {
+            let outcome = rocp::solve(&p, &compiled[i], None);
+            let mut s = String::new();
+            let _ = writeln!(
+                s,
+                "agent `{}`: dynamics f(x, {}) + u with f = {}",
+                ag.name,
+                names.join(", "),
+                dyn_text
+            );
+            let (xd, nd) = dynamics::local_domains(&model.grid, cell, dir, &context);
+            match dynamics::bounds(&compiled[i], xd, &nd) {
+                Ok(b) => {
+                    let _ = writeln!(
+                        s,
+                        "bounds over the local domain (sound, interval arithmetic): M = {}, L = {}, L̄ = {}",
+                        rocp::report::sig(b.m, 5),
+                        rocp::report::sig(b.l, 5),
+                        rocp::report::sig(b.lbar, 5)
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(s, "bounds over the local domain: none ({e:?})");
+                }
+            }
+            s.push_str(&rocp::report_text(&p, &outcome));
+            print!("{s}");
+            match outcome {
+                rocp::Outcome::Feasible(_) => 0,
+                rocp::Outcome::Infeasible(inf) => {
+                    eprint!(
+                        "{}",
+                        render::render(
+                            &name,
+                            &src,
+                            &[rocp::explain_infeasible(&model, i, &p, &inf)],
+                            color
+                        )
+                    );
+                    1
+                }
+                rocp::Outcome::SolverFailure { status, iterations } => {
+                    eprint!(
+                        "{}",
+                        render::render(
+                            &name,
+                            &src,
+                            &[rocp::report::explain_solver_failure(
+                                &model, i, &p, &status, iterations
+                            )],
+                            color
+                        )
+                    );
+                    2
+                }
+            }
+        }
+    }
 }

@@ -20,7 +20,7 @@
 //!
 //! No I/O: progress goes through a callback, the result is a value.
 
-mod oracle;
+pub mod oracle;
 pub mod report;
 
 pub use oracle::{OptimisticOracle, RocpController, RocpOracle};
