@@ -318,8 +318,7 @@ struct Instance {
 }
 
 fn check(inst: &Instance) -> String {
-    let model = &inst.model;
-    let grid = &model.grid;
+    let grid = &inst.model.grid;
     let geo = GeometricOracle { grid };
     let prox = ProximityOracle {
         grid,
@@ -329,6 +328,13 @@ fn check(inst: &Instance) -> String {
         None => &geo,
         Some(_) => &prox,
     };
+    check_with(inst, oracle)
+}
+
+/// The search against the brute force over the abstraction `oracle` decides.
+fn check_with(inst: &Instance, oracle: &dyn TransitionOracle) -> String {
+    let model = &inst.model;
+    let grid = &model.grid;
     // agents without a task get the trivial automaton, in the brute force as Never on an
     // unused proposition (accepts every run)
     let brute_tasks: Vec<TestTask> = inst
@@ -645,4 +651,109 @@ fn random_instances_match_brute_force() {
         plans >= 5 && none >= 3 && coupled_plans >= 3,
         "plans {plans} ({coupled_plans} coupled), none {none}"
     );
+}
+
+/// The same comparison over the abstraction the ROCP decides, for two agents coupled by linear
+/// consensus ẋ_i = 0.5 (x_j − x_i) + u_i with a small input bound and sensing radius, so that
+/// some transitions are blocked by the input bound and some by connectivity, in context.
+#[test]
+fn rocp_abstractions_of_linear_consensus_match_brute_force() {
+    let h = Hex::new;
+    let cases = vec![
+        (
+            "consensus-F",
+            vec![ev("p", 0, Some(6)), ev("r", 2, Some(8))],
+        ),
+        (
+            "consensus-G-U",
+            vec![
+                Some(TestTask::Never(Never::new("p"))),
+                Some(TestTask::Until(Until::new("s2", "r", q(8)))),
+            ],
+        ),
+        (
+            "consensus-GF",
+            vec![Some(TestTask::Recurrence(Recurrence::new("p", "s"))), None],
+        ),
+    ];
+    let build = |name: &str, tasks: Vec<Option<TestTask>>| {
+        let mut inst = task_model(
+            name,
+            1.0,
+            2.6,
+            q(2),
+            vec![
+                AgentSpec::new("a", h(0, 0))
+                    .prop("p", &[h(1, 0)])
+                    .prop("s", &[h(0, 1)])
+                    .neighbours(&[1]),
+                AgentSpec::new("b", h(-1, 0))
+                    .prop("r", &[h(-1, 1), h(-2, 1)])
+                    .prop("s2", &[h(-1, 0), h(-1, -1)])
+                    .neighbours(&[0]),
+            ],
+            tasks,
+            None,
+        );
+        inst.model.timing.sample = q(1) / q(2);
+        inst.model.timing.samples_per_step = 4;
+        for ag in inst.model.agents.iter_mut() {
+            ag.dynamics.coupling = mitlc::dynamics::build::consensus(&[0], 0.5);
+            ag.umax = 1.4;
+            ag.sensing = 3.2;
+        }
+        inst
+    };
+    // The transitions depend on the geometry and the dynamics only, so one memoized ROCP oracle
+    // serves every case.
+    let base = build("base", vec![None, None]);
+    let compiled: Vec<mitlc::dynamics::Compiled> = base
+        .model
+        .agents
+        .iter()
+        .map(mitlc::dynamics::Compiled::for_agent)
+        .collect();
+    let oracle = Memo {
+        inner: mitlc::synth::RocpOracle::new(&base.model, &compiled),
+        cache: std::sync::Mutex::new(BTreeMap::new()),
+    };
+    for (name, tasks) in cases {
+        let inst = build(name, tasks);
+        let verdict = check_with(&inst, &oracle);
+        let cache = oracle.cache.lock().expect("cache");
+        let blocked = cache.values().filter(|e| !**e).count();
+        // The ROCP abstraction differs from the geometric one: some moves are blocked in context.
+        assert!(
+            blocked > 0 && blocked < cache.len(),
+            "{name}: {blocked} of {} blocked",
+            cache.len()
+        );
+        eprintln!(
+            "{verdict} ({} transitions decided by the ROCP so far, {blocked} blocked)",
+            cache.len()
+        );
+    }
+}
+
+/// Decides each transition once (the brute force asks the same ones many times).
+struct Memo<'m> {
+    inner: mitlc::synth::RocpOracle<'m>,
+    cache: std::sync::Mutex<BTreeMap<TransitionKey, bool>>,
+}
+
+impl TransitionOracle for Memo<'_> {
+    fn decide(&self, key: &TransitionKey) -> mitlc::abstraction::TransitionResult {
+        if let Some(e) = self.cache.lock().ok().and_then(|c| c.get(key).copied()) {
+            return if e {
+                mitlc::abstraction::TransitionResult::enabled(0.0)
+            } else {
+                mitlc::abstraction::TransitionResult::blocked("cached")
+            };
+        }
+        let r = self.inner.decide(key);
+        if let Ok(mut c) = self.cache.lock() {
+            c.insert(key.clone(), r.enabled);
+        }
+        r
+    }
 }
