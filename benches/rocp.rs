@@ -53,6 +53,8 @@ fn model(h: (i128, i128)) -> Model {
                 r: setting([1.0, 1.0]),
                 p: setting([1.0, 1.0]),
                 terminal: setting(rh / 4.0),
+                // The back-off the figures in docs/PERFORMANCE.md were measured with: 1e-3 · R.
+                backoff: setting(1e-3 * rh * 2.0 / 3f64.sqrt()),
                 robustness: setting(Robustness::Nominal),
                 solver: SolverSettings {
                     tol_feas: setting(1e-8),

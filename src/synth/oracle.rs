@@ -30,6 +30,7 @@ impl<'m> RocpOracle<'m> {
 
 /// The tightening of `agent`'s ROCP for the transition from `cell` in `dir` with its
 /// neighbours in `context`, from position `x0`, at sample `z`.
+#[allow(clippy::too_many_arguments)]
 pub fn tightening(
     model: &Model,
     compiled: &[Compiled],
