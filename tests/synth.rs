@@ -140,3 +140,32 @@ fn output_is_identical_whatever_the_thread_count() {
     assert_eq!(a0["inputs"][0].as_array().map(|s| s.len()), Some(24));
     assert!(a0["trajectory"].as_array().map(|s| s.len()).unwrap_or(0) > transitions * 24 * 10);
 }
+
+#[test]
+fn a_deadline_unreachable_on_the_geometry_is_explained_with_its_numbers() {
+    let out = mitlc(&["synth", "specs/deadline_unreachable.mitlsys"], None);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("[E0605]"), "{stderr}");
+    // The numbers, independently: hex distance from the start cell to the goal cell on the
+    // unobstructed grid, times T, against the window's end.
+    let m = model("specs/deadline_unreachable.mitlsys");
+    let rover = &m.agents[0];
+    let goal = rover.props[0].cells[0];
+    let k = rover.start_cell.distance(goal);
+    let earliest = mitlc::rational::to_f64(&m.timing.step) * f64::from(k);
+    assert_eq!((k, earliest), (5, 10.0));
+    assert!(
+        stderr.contains(&format!("is {k} steps from the start cell")),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("the earliest arrival is at 10, after the window [0, 6] closes"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("the window would have to end at 10 or later"),
+        "{stderr}"
+    );
+    insta::assert_snapshot!(stderr);
+}
