@@ -96,11 +96,10 @@ fn start_positions(model: &Model, key: &TransitionKey) -> ([f64; 2], Vec<[f64; 2
 fn disconnected_start(model: &Model, key: &TransitionKey) -> Option<String> {
     let (x0, nbrs) = start_positions(model, key);
     let ag = &model.agents[key.agent];
-    for (slot, (&j, xj)) in ag.neighbours.iter().zip(&nbrs).enumerate() {
+    for (&j, xj) in ag.neighbours.iter().zip(&nbrs) {
         let r = ag.sensing.min(model.agents[j].sensing);
         let d = (x0[0] - xj[0]).hypot(x0[1] - xj[1]);
         if d > r + crate::validate::POS_TOL {
-            let _ = slot;
             return Some(format!(
                 "the transition starts disconnected from `{}`: distance {d:.4} > sensing radius {r}",
                 model.agents[j].name

@@ -257,26 +257,37 @@ pub fn validate(
     'steps: for k in 0..steps {
         let t0 = k as f64 * step_t;
         let cells: Vec<Hex> = runs.iter().map(|r| r.cell_at(k)).collect();
+        // Records the first failure (with the transition to block) and stops the simulation.
+        macro_rules! fail {
+            ($agent:expr, $time:expr, $dir:expr, $kind:expr) => {{
+                v.failure = Some(failure(
+                    model,
+                    $agent,
+                    k,
+                    $time,
+                    cells[$agent],
+                    $dir,
+                    &cells,
+                    $kind,
+                ));
+                break 'steps;
+            }};
+        }
         let mut dirs = Vec::with_capacity(n);
         for i in 0..n {
             let next = runs[i].cell_at(k + 1);
             match dir_between(cells[i], next) {
                 Some(d) => dirs.push(d),
                 None => {
-                    v.failure = Some(failure(
-                        model,
+                    fail!(
                         i,
-                        k,
                         t0,
-                        cells[i],
                         None,
-                        &cells,
                         FailureKind::NotAdjacent {
                             from: cells[i],
                             to: next,
-                        },
-                    ));
-                    break 'steps;
+                        }
+                    )
                 }
             }
         }
@@ -307,46 +318,16 @@ pub fn validate(
                             t0 + f64::from(z) * h,
                         );
                         if norm > umax * (1.0 + INPUT_REL_TOL) {
-                            v.failure = Some(failure(
-                                model,
-                                i,
-                                k,
-                                t0,
-                                cells[i],
-                                Some(dirs[i]),
-                                &cells,
-                                FailureKind::InputBound { norm, umax },
-                            ));
-                            break 'steps;
+                            fail!(i, t0, Some(dirs[i]), FailureKind::InputBound { norm, umax })
                         }
                         v.inputs[i].push(u);
                         us.push(u);
                     }
                     Ok(_) => {
-                        v.failure = Some(failure(
-                            model,
-                            i,
-                            k,
-                            t0,
-                            cells[i],
-                            Some(dirs[i]),
-                            &cells,
-                            FailureKind::NonFinite,
-                        ));
-                        break 'steps;
+                        fail!(i, t0, Some(dirs[i]), FailureKind::NonFinite)
                     }
                     Err(message) => {
-                        v.failure = Some(failure(
-                            model,
-                            i,
-                            k,
-                            t0,
-                            cells[i],
-                            Some(dirs[i]),
-                            &cells,
-                            FailureKind::Controller { message },
-                        ));
-                        break 'steps;
+                        fail!(i, t0, Some(dirs[i]), FailureKind::Controller { message })
                     }
                 }
             }
@@ -357,32 +338,12 @@ pub fn validate(
                 for i in 0..n {
                     v.trajectories[i].push(xs[i]);
                     if !(xs[i][0].is_finite() && xs[i][1].is_finite()) {
-                        v.failure = Some(failure(
-                            model,
-                            i,
-                            k,
-                            t,
-                            cells[i],
-                            Some(dirs[i]),
-                            &cells,
-                            FailureKind::NonFinite,
-                        ));
-                        break 'steps;
+                        fail!(i, t, Some(dirs[i]), FailureKind::NonFinite)
                     }
                     let (margin, side) = corridors[i].margin(xs[i]);
                     update_min(&mut v.min_corridor_margin, margin, i, t);
                     if margin < -POS_TOL {
-                        v.failure = Some(failure(
-                            model,
-                            i,
-                            k,
-                            t,
-                            cells[i],
-                            Some(dirs[i]),
-                            &cells,
-                            FailureKind::Corridor { side, margin },
-                        ));
-                        break 'steps;
+                        fail!(i, t, Some(dirs[i]), FailureKind::Corridor { side, margin })
                     }
                     for &j in &model.agents[i].neighbours {
                         if j <= i {
@@ -392,21 +353,16 @@ pub fn validate(
                         let d = dist(xs[i], xs[j]);
                         update_max(&mut v.max_connectivity_ratio, d / radius, i, Some(j), t);
                         if d > radius + POS_TOL {
-                            v.failure = Some(failure(
-                                model,
+                            fail!(
                                 i,
-                                k,
                                 t,
-                                cells[i],
                                 Some(dirs[i]),
-                                &cells,
                                 FailureKind::Connectivity {
                                     other: j,
                                     distance: d,
                                     radius,
-                                },
-                            ));
-                            break 'steps;
+                                }
+                            )
                         }
                     }
                 }
@@ -422,30 +378,20 @@ pub fn validate(
             let d = dist(xs[i], grid.center(expected));
             update_max(&mut v.max_terminal_ratio, d / eps, i, None, t1);
             if actual != Some(expected) {
-                v.failure = Some(failure(
-                    model,
+                fail!(
                     i,
-                    k,
                     t1,
-                    cells[i],
                     Some(dirs[i]),
-                    &cells,
-                    FailureKind::WrongCell { expected, actual },
-                ));
-                break 'steps;
+                    FailureKind::WrongCell { expected, actual }
+                )
             }
             if d > eps + POS_TOL {
-                v.failure = Some(failure(
-                    model,
+                fail!(
                     i,
-                    k,
                     t1,
-                    cells[i],
                     Some(dirs[i]),
-                    &cells,
-                    FailureKind::Terminal { distance: d, eps },
-                ));
-                break 'steps;
+                    FailureKind::Terminal { distance: d, eps }
+                )
             }
         }
     }
