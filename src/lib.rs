@@ -18,6 +18,7 @@ pub mod syntax;
 pub mod abstraction;
 pub mod dynamics;
 pub mod emit;
+pub mod explain;
 pub mod mitl;
 pub mod rocp;
 pub mod search;

@@ -60,13 +60,17 @@ pub fn run(args: &Args) -> i32 {
         out.diagnostics.extend(check::check_tasks(m));
         diag::sort(&mut out.diagnostics);
     }
+    let invalid = out.model.is_none() || diag::has_errors(&out.diagnostics);
+    if args.format == Format::Json && invalid {
+        return print_failure(&name, "invalid", &out.diagnostics, 1);
+    }
     if !out.diagnostics.is_empty() {
         eprint!("{}", render::render(&name, &src, &out.diagnostics, color));
     }
     let Some(model) = out.model else {
         return 1;
     };
-    if diag::has_errors(&out.diagnostics) {
+    if invalid {
         return 1;
     }
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
@@ -101,12 +105,18 @@ pub fn run(args: &Args) -> i32 {
             s.rocps_solved, s.cache_hits, s.blocked, s.solver_failures, s.product_states, s.rounds
         );
     }
-    let fail = |diags: &[Diagnostic]| {
-        eprint!("{}", render::render(&name, &src, diags, color));
-        if diags.iter().any(|d| INTERNAL.contains(&d.code)) {
+    let fail = |status: &str, diags: &[Diagnostic]| {
+        let code = if diags.iter().any(|d| INTERNAL.contains(&d.code)) {
             2
         } else {
             1
+        };
+        match args.format {
+            Format::Json => print_failure(&name, status, diags, code),
+            Format::Text => {
+                eprint!("{}", render::render(&name, &src, diags, color));
+                code
+            }
         }
     };
     match &res.outcome {
@@ -134,12 +144,29 @@ pub fn run(args: &Args) -> i32 {
             0
         }
         SynthOutcome::NoPlan { outcome, .. } => {
-            let d = outcome
-                .diagnostic(&model)
-                .unwrap_or_else(|| Diagnostic::error("E0600", "internal: no plan and no reason"));
-            fail(&[d])
+            fail("no_plan", &mitlc::explain::no_plan(&model, outcome, &res))
         }
-        SynthOutcome::Limit { diagnostic } => fail(std::slice::from_ref(diagnostic)),
-        SynthOutcome::Error { diagnostics } => fail(diagnostics),
+        SynthOutcome::Limit { diagnostic } => fail("limit", std::slice::from_ref(diagnostic)),
+        SynthOutcome::Error { diagnostics } => fail("error", diagnostics),
+    }
+}
+
+/// `--format json` without a plan: one object on stdout, `{"file", "status", "diagnostics"}`
+/// (docs/plan-json.md), with the same diagnostics the text form renders on stderr.
+fn print_failure(file: &str, status: &str, diags: &[Diagnostic], code: i32) -> i32 {
+    let v = serde_json::json!({
+        "file": file,
+        "status": status,
+        "diagnostics": diags,
+    });
+    match serde_json::to_string_pretty(&v) {
+        Ok(s) => {
+            println!("{s}");
+            code
+        }
+        Err(e) => {
+            eprintln!("mitlc synth: internal error: cannot serialize: {e}");
+            2
+        }
     }
 }
