@@ -7,34 +7,282 @@
 //! 1. a task unsatisfiable in itself (its TBA is empty) is reported by `check::check_tasks`
 //!    (E0410) before synthesis starts;
 //! 2. a task unsatisfiable on the geometry alone ([`geometry`], E0605 with numbers);
-//! 3. the dynamics block it: the blocked transitions that were needed, each with its binding
-//!    constraint;
-//! 4. the coupling blocks it: each task is feasible alone, not together;
-//! 5. for a conjunction, a minimal infeasible subset of its conjuncts.
+//! 3. the dynamics block it ([`dynamics`], E0608): the blocked transitions that were needed,
+//!    each with its binding constraint (E0540–E0544);
+//! 4. the coupling blocks it ([`coupling`], E0609): each task is feasible alone, not together;
+//! 5. for a conjunction, a minimal infeasible subset of its conjuncts ([`conjuncts`], E0610),
+//!    with classes 2 to 4.
+//!
+//! Every test the explanation makes is a real search (and, for classes 3 to 5, real ROCPs,
+//! memoized with the ones synthesis decided). The number of tests is bounded by
+//! [`MAX_TESTS`]; an explanation cut short says so and names the limit.
 
+pub mod conjuncts;
+pub mod coupling;
+pub mod dynamics;
 pub mod geometry;
 
+use crate::abstraction::{Abstraction, TransitionKey, TransitionResult};
 use crate::diag::Diagnostic;
+use crate::dynamics::Compiled;
+use crate::mitl::formula::Formula;
 use crate::model::Model;
-use crate::search::{NoPlanReason, SearchOutcome};
-use crate::synth::SynthResult;
+use crate::search::{NoPlanReason, SearchLimits, SearchOutcome};
+use crate::synth::{self, Feasibility, Invalidated, OptimisticOracle, SynthOutcome, SynthResult};
+use conjuncts::{Conjunct, Stopped};
+use std::collections::BTreeMap;
+
+/// The most feasibility tests (searches of a variant of the tasks) one explanation makes.
+pub const MAX_TESTS: u32 = 200;
+
+/// What the tests of an explanation share: the model, its compiled dynamics, the transitions
+/// decided so far (synthesis's and the explanation's own) and the test budget.
+pub struct Explainer<'m> {
+    pub model: &'m Model,
+    pub compiled: Vec<Compiled>,
+    pub decided: BTreeMap<TransitionKey, TransitionResult>,
+    pub invalidated: Vec<Invalidated>,
+    pub tests: u32,
+}
+
+/// How a subset of conjuncts is tested.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// The agent's product with every move between adjacent cells allowed.
+    Geometry,
+    /// The ROCP abstraction (transitions decided by the ROCP, in context).
+    Rocp,
+}
+
+impl Level {
+    pub fn text(self) -> &'static str {
+        match self {
+            Level::Geometry => "on the geometry alone",
+            Level::Rocp => "in the abstraction the ROCP decides",
+        }
+    }
+}
+
+impl<'m> Explainer<'m> {
+    /// `None` when the dynamics cannot be compiled (synthesis reports that itself).
+    pub fn new(model: &'m Model, res: &SynthResult) -> Option<Explainer<'m>> {
+        let mut compiled = Vec::with_capacity(model.agents.len());
+        for ag in &model.agents {
+            compiled.push(Compiled::try_new(&ag.dynamics.coupling, ag.neighbours.len()).ok()?);
+        }
+        let invalidated = match &res.outcome {
+            SynthOutcome::NoPlan { invalidated, .. }
+            | SynthOutcome::Validated { invalidated, .. } => invalidated.clone(),
+            _ => Vec::new(),
+        };
+        Some(Explainer {
+            model,
+            compiled,
+            decided: res.decided.clone(),
+            invalidated,
+            tests: 0,
+        })
+    }
+
+    fn spend(&mut self) -> Result<(), Stopped> {
+        if self.tests >= MAX_TESTS {
+            return Err(Stopped(format!(
+                "the explanation's budget of {MAX_TESTS} feasibility tests"
+            )));
+        }
+        self.tests += 1;
+        Ok(())
+    }
+
+    /// Whether the tasks `tasks` have a run in the ROCP abstraction (a candidate plan whose
+    /// every transition the ROCP enables).
+    pub fn feasible(&mut self, tasks: &[Option<Formula>]) -> Result<Feasibility, Stopped> {
+        self.spend()?;
+        let refs: Vec<Option<&Formula>> = tasks.iter().map(|t| t.as_ref()).collect();
+        let r = synth::feasible(
+            self.model,
+            &self.compiled,
+            &refs,
+            &mut self.decided,
+            &self.invalidated,
+            &SearchLimits::from_model(self.model),
+        );
+        match r {
+            Feasibility::Unknown(d) => Err(Stopped(d.message)),
+            r => Ok(r),
+        }
+    }
+
+    /// Whether agent `agent`'s task `task` has an accepting run with every move between
+    /// adjacent cells allowed (its relaxed product).
+    pub fn geometry_feasible(&mut self, agent: usize, task: &Formula) -> Result<bool, Stopped> {
+        self.spend()?;
+        let mut tasks: Vec<Option<&Formula>> = vec![None; self.model.agents.len()];
+        if let Some(t) = tasks.get_mut(agent) {
+            *t = Some(task);
+        }
+        let tbas = synth::lower_tasks(self.model, &tasks).map_err(|d| Stopped(d.message))?;
+        let optimistic = OptimisticOracle { model: self.model };
+        let mut abs = Abstraction::new(&optimistic, &self.model.grid);
+        match synth::search_with(
+            self.model,
+            &tbas,
+            &mut abs,
+            &SearchLimits::from_model(self.model),
+        ) {
+            Err(d) => Err(Stopped(d.message)),
+            Ok(SearchOutcome::NoPlan {
+                reason:
+                    NoPlanReason::GeometryAlone { agent: g } | NoPlanReason::NoInitialState { agent: g },
+                ..
+            }) if g == agent => Ok(false),
+            Ok(o @ SearchOutcome::LimitReached { .. }) => Err(Stopped(
+                o.diagnostic(self.model)
+                    .map(|d| d.message)
+                    .unwrap_or_else(|| "search limit reached".into()),
+            )),
+            Ok(_) => Ok(true),
+        }
+    }
+
+    /// The minimal infeasible subset of the conjuncts `all` at `level` (the whole set being
+    /// infeasible), with the diagnostic that shows it; `None` for fewer than two conjuncts.
+    pub fn minimal_subset(&mut self, all: &[Conjunct<'_>], level: Level) -> Option<Diagnostic> {
+        if all.len() < 2 {
+            return None;
+        }
+        let model = self.model;
+        let result = conjuncts::minimal_infeasible_subset(all.len(), |s| {
+            let tasks = conjuncts::tasks(model, all, s);
+            match level {
+                Level::Geometry => {
+                    let g = all[0].agent;
+                    match tasks.get(g).and_then(|t| t.as_ref()) {
+                        None => Ok(false),
+                        Some(f) => Ok(!self.geometry_feasible(g, f)?),
+                    }
+                }
+                Level::Rocp => Ok(matches!(self.feasible(&tasks)?, Feasibility::NoPlan(_))),
+            }
+        });
+        Some(match result {
+            Ok(keep) => subset_diagnostic(model, all, &keep, level),
+            Err(Stopped(why)) => {
+                let first = &all[0];
+                Diagnostic::error(
+                    "E0610",
+                    "no minimal infeasible subset of the conjuncts was found",
+                )
+                .at(first.formula.span, "the conjuncts start here")
+                .with_note(format!("the deletion stopped at a limit: {why}"))
+                .with_note("this is not a claim about the conjuncts")
+            }
+        })
+    }
+}
+
+fn subset_diagnostic(
+    model: &Model,
+    all: &[Conjunct<'_>],
+    keep: &[usize],
+    level: Level,
+) -> Diagnostic {
+    let name = |g: usize| model.agents.get(g).map(|a| a.name.as_str()).unwrap_or("?");
+    let agents: std::collections::BTreeSet<usize> = keep.iter().map(|&i| all[i].agent).collect();
+    let whose = agents
+        .iter()
+        .map(|&g| format!("`{}`", name(g)))
+        .collect::<Vec<_>>()
+        .join(" and ");
+    let k = keep.len();
+    let mut d = Diagnostic::error(
+        "E0610",
+        format!(
+            "{} of the {} conjuncts of the task{} of {whose} cannot hold together",
+            if k == 1 {
+                "one".to_string()
+            } else {
+                k.to_string()
+            },
+            all.len(),
+            if agents.len() > 1 { "s" } else { "" }
+        ),
+    );
+    for (n, &i) in keep.iter().enumerate() {
+        let c = &all[i];
+        let label = if agents.len() > 1 {
+            format!("conjunct {} of {k} (`{}`)", n + 1, name(c.agent))
+        } else {
+            format!("conjunct {} of {k}", n + 1)
+        };
+        d = if n == 0 {
+            d.at(c.formula.span, label)
+        } else {
+            d.with_label(c.formula.span, label)
+        };
+    }
+    d = d.with_note(format!(
+        "a minimal infeasible subset {}, found by deletion: {}",
+        level.text(),
+        if k == 1 {
+            "this conjunct alone is infeasible".to_string()
+        } else {
+            "dropping any one of them makes the rest feasible".to_string()
+        }
+    ));
+    let others: Vec<String> = (0..all.len())
+        .filter(|i| !keep.contains(i))
+        .map(|i| format!("`{}`", all[i].formula))
+        .collect();
+    if !others.is_empty() {
+        d = d.with_note(format!(
+            "not needed for the conflict: {}",
+            others.join(", ")
+        ));
+    }
+    d.with_help(if k == 1 {
+        "relax or drop this conjunct"
+    } else {
+        "relax or drop one of these conjuncts"
+    })
+}
 
 /// The diagnostics that explain `outcome` (a `NoPlan` of `res`).
-pub fn no_plan(model: &Model, outcome: &SearchOutcome, _res: &SynthResult) -> Vec<Diagnostic> {
-    let Some(mut d) = outcome.diagnostic(model) else {
+pub fn no_plan(model: &Model, outcome: &SearchOutcome, res: &SynthResult) -> Vec<Diagnostic> {
+    let Some(base) = outcome.diagnostic(model) else {
         return vec![Diagnostic::error(
             "E0600",
             "internal: no plan and no reason",
         )];
     };
-    if let SearchOutcome::NoPlan {
-        reason: NoPlanReason::GeometryAlone { agent } | NoPlanReason::NoInitialState { agent },
-        ..
-    } = outcome
-    {
-        if let Some(t) = model.agents.get(*agent).and_then(|a| a.task.as_ref()) {
-            d = geometry::explain(model, *agent, &t.formula, d);
+    let SearchOutcome::NoPlan { reason, .. } = outcome else {
+        return vec![base];
+    };
+    let Some(mut ex) = Explainer::new(model, res) else {
+        return vec![base];
+    };
+    match reason {
+        NoPlanReason::StartOutside { .. } => vec![base],
+        NoPlanReason::GeometryAlone { agent } | NoPlanReason::NoInitialState { agent } => {
+            let mut out = Vec::new();
+            match model.agents.get(*agent).and_then(|a| a.task.as_ref()) {
+                Some(t) => {
+                    out.push(geometry::explain(model, *agent, &t.formula, base));
+                    let all = conjuncts::of_agents(model, &[*agent]);
+                    out.extend(ex.minimal_subset(&all, Level::Geometry));
+                }
+                None => out.push(base),
+            }
+            out
+        }
+        NoPlanReason::Exhausted {
+            agents,
+            solver_failures,
+        } => {
+            if *solver_failures > 0 {
+                return vec![dynamics::solver_failures(&ex, agents, base)];
+            }
+            coupling::explain(&mut ex, agents, base)
         }
     }
-    vec![d]
 }

@@ -19,4 +19,6 @@ pub use closed_loop::{closed_loop, ClosedLoop};
 pub use discretize::Discretization;
 pub use problem::{build, Link, Problem, SolverOptions, Tightening};
 pub use report::{explain_infeasible, instance_json, report_text};
-pub use scp::{solve, Binding, Evidence, Infeasibility, Outcome, Solution, Tightened};
+pub use scp::{
+    decide, solve, Binding, Decision, Evidence, Infeasibility, Outcome, Solution, Tightened,
+};

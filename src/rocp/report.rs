@@ -44,6 +44,21 @@ pub fn sig(x: f64, digits: usize) -> String {
     s
 }
 
+/// The smallest number of `digits` significant digits that is at least `x` (for a threshold a
+/// user may copy: "u_max must be at least ..."), written as [`sig`] writes it.
+pub fn sig_up(x: f64, digits: usize) -> String {
+    if !x.is_finite() || x <= 0.0 || x.abs() < 1e-4 || x.abs() >= 1e9 {
+        return sig(x, digits);
+    }
+    let mag = x.log10().floor() as i32;
+    let factor = 10f64.powi(digits as i32 - 1 - mag);
+    let mut r = (x * factor).ceil() / factor;
+    if r < x {
+        r = ((x * factor).ceil() + 1.0) / factor;
+    }
+    sig(r, digits + 1)
+}
+
 fn v2(v: [f64; 2]) -> String {
     format!("({}, {})", sig(v[0], 4), sig(v[1], 4))
 }
@@ -75,9 +90,9 @@ fn disc_text(d: Discretization) -> String {
 pub fn binding_text(b: &Binding) -> String {
     match b {
         Binding::InputBound { needed, umax } => format!(
-            "input bound: u_max = {} is too small, about {} is needed",
+            "input bound: u_max = {} is too small, at least {} is needed",
             sig(*umax, 4),
-            sig(*needed, 4)
+            sig_up(*needed, 4)
         ),
         Binding::Corridor { side, margin, at } => format!(
             "corridor: the {} side, margin {} at t = {}",
@@ -370,9 +385,12 @@ pub fn explain_infeasible(
         .at(ag.umax_span, format!("u_max = {} here", sig(*umax, 4)))
         .with_note(format!(
             "with u_max = {} the transition is feasible (found by bisection, relative accuracy 1e-4)",
-            sig(*needed, 4)
+            sig_up(*needed, 4)
         ))
-        .with_help(format!("raise `umax` to at least {}, or lengthen `step`", sig(*needed, 4))),
+        .with_help(format!(
+            "u_max must be at least {} for this transition: raise `umax`, or lengthen `step`",
+            sig_up(*needed, 4)
+        )),
         Binding::Corridor { side, margin, at } => Diagnostic::error(
             "E0541",
             format!("{tr}: the dynamics push it out of the corridor"),

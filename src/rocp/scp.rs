@@ -805,6 +805,56 @@ pub fn solve(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Outcom
     }
 }
 
+/// Feasibility only, for deciding transitions: like [`solve`], but an infeasible instance is
+/// not diagnosed (finding the binding constraint costs many more SCP runs; [`solve`] does it
+/// when an explanation needs it). An empty constraint set still comes with its binding.
+pub fn decide(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Decision {
+    if let Err(d) = p.validate() {
+        return Decision::Outcome(Outcome::SolverFailure {
+            status: format!("InvalidProblem: {}", d.message),
+            iterations: 0,
+        });
+    }
+    if let Some(binding) = empty_sets(p) {
+        return Decision::Outcome(Outcome::Infeasible(Infeasibility {
+            binding,
+            evidence: Evidence::EmptySet,
+            slack: 0.0,
+            iterations: 0,
+        }));
+    }
+    match run(p, f, warm) {
+        Core::Feasible(s) => Decision::Outcome(checked(p, s)),
+        Core::Failure { status, iterations } => {
+            Decision::Outcome(Outcome::SolverFailure { status, iterations })
+        }
+        Core::Infeasible {
+            evidence,
+            slack,
+            iterations,
+            ..
+        } => Decision::Infeasible {
+            evidence,
+            slack,
+            iterations,
+        },
+    }
+}
+
+/// The answer of [`decide`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Decision {
+    /// What [`solve`] would answer (feasible, a solver failure, or an empty set with its
+    /// binding).
+    Outcome(Outcome),
+    /// Infeasible, binding constraint not diagnosed.
+    Infeasible {
+        evidence: Evidence,
+        slack: f64,
+        iterations: u32,
+    },
+}
+
 /// A feasible SCP result whose nonlinear prediction violates a constraint by more than the
 /// tolerance is reported as a solver failure, never as feasible.
 fn checked(p: &Problem, s: Solution) -> Outcome {

@@ -31,7 +31,7 @@ use crate::dynamics::{Compiled, Coupling};
 use crate::mitl::{self, Tba, TbaLimits};
 use crate::model::Model;
 use crate::search::{
-    self, AgentAutomaton, Interned, Plan, SearchLimits, SearchOutcome, TrueAutomaton,
+    self, AgentAutomaton, Interned, NoPlanReason, Plan, SearchLimits, SearchOutcome, TrueAutomaton,
 };
 use crate::validate::{self, CellRun, Validation};
 use rayon::prelude::*;
@@ -206,22 +206,13 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
             max_seconds: limits.max_seconds - t_start.elapsed().as_secs_f64(),
         };
         let t0 = Instant::now();
-        let automata: Vec<Box<dyn AgentAutomaton + '_>> = tbas
-            .iter()
-            .map(|t| -> Box<dyn AgentAutomaton + '_> {
-                match t {
-                    Some(t) => Box::new(Interned::new(t, model.timing.step)),
-                    None => Box::new(Interned::new(&TrueAutomaton, model.timing.step)),
-                }
-            })
-            .collect();
         let found = if round_limits.max_seconds <= 0.0 {
             Ok(SearchOutcome::LimitReached {
                 which: search::Limit::Seconds,
                 explored: stats.product_states,
             })
         } else {
-            search::search_erased(model, automata, &mut abs, &round_limits)
+            search_with(model, &tbas, &mut abs, &round_limits)
         };
         let found = match found {
             Ok(f) => f,
@@ -256,35 +247,7 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
             }
         };
         stats.product_states += plan.stats.explored;
-        // Decide the candidate's transitions by the ROCP, in parallel, in a fixed order.
-        let mut keys: Vec<TransitionKey> = Vec::new();
-        for run in &plan.agents {
-            for mu in 0..run.cells.len() {
-                if let Some(k) = search::transition_key(&plan, model, run.agent, mu) {
-                    keys.push(k);
-                }
-            }
-        }
-        keys.sort();
-        keys.dedup();
-        let (known, todo): (Vec<TransitionKey>, Vec<TransitionKey>) =
-            keys.into_iter().partition(|k| decided.contains_key(k));
-        stats.cache_hits += known.len() as u64;
-        let results: Vec<TransitionResult> = todo.par_iter().map(|k| oracle.decide(k)).collect();
-        let mut refined = false;
-        for (k, r) in todo.into_iter().zip(results) {
-            stats.rocps_solved += 1;
-            match r.verdict {
-                crate::abstraction::Verdict::Enabled { .. } => {}
-                crate::abstraction::Verdict::SolverFailure { .. } => stats.solver_failures += 1,
-                _ => stats.blocked += 1,
-            }
-            if !r.enabled {
-                abs.record(&k, r.clone());
-                refined = true;
-            }
-            decided.insert(k, r);
-        }
+        let refined = decide_candidate(model, &plan, &oracle, &mut abs, &mut decided, &mut stats);
         progress(stats.rocps_solved);
         t_search += t0.elapsed().as_secs_f64();
         if refined {
@@ -397,4 +360,175 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
         stats,
         timings,
     }
+}
+
+/// Decides the transitions of a candidate plan by the ROCP, in parallel, in a fixed order,
+/// memoized in `decided`; records every one that is not enabled in `abs`. Returns whether any
+/// was (the abstraction was refined and the search must run again).
+fn decide_candidate(
+    model: &Model,
+    plan: &Plan,
+    oracle: &RocpOracle<'_>,
+    abs: &mut Abstraction<'_>,
+    decided: &mut BTreeMap<TransitionKey, TransitionResult>,
+    stats: &mut SynthStats,
+) -> bool {
+    let mut keys: Vec<TransitionKey> = Vec::new();
+    for run in &plan.agents {
+        for mu in 0..run.cells.len() {
+            if let Some(k) = search::transition_key(plan, model, run.agent, mu) {
+                keys.push(k);
+            }
+        }
+    }
+    keys.sort();
+    keys.dedup();
+    let (known, todo): (Vec<TransitionKey>, Vec<TransitionKey>) =
+        keys.into_iter().partition(|k| decided.contains_key(k));
+    stats.cache_hits += known.len() as u64;
+    let mut refined = false;
+    for k in known {
+        // Blocked in an earlier search of another variant (see [`feasible`]).
+        if let Some(r) = decided.get(&k) {
+            if !r.enabled && abs.get(&k).map(|x| x.enabled).unwrap_or(true) {
+                abs.record(&k, r.clone());
+                refined = true;
+            }
+        }
+    }
+    let results: Vec<TransitionResult> = todo.par_iter().map(|k| oracle.decide(k)).collect();
+    for (k, r) in todo.into_iter().zip(results) {
+        stats.rocps_solved += 1;
+        match r.verdict {
+            crate::abstraction::Verdict::Enabled { .. } => {}
+            crate::abstraction::Verdict::SolverFailure { .. } => stats.solver_failures += 1,
+            _ => stats.blocked += 1,
+        }
+        if !r.enabled {
+            abs.record(&k, r.clone());
+            refined = true;
+        }
+        decided.insert(k, r);
+    }
+    refined
+}
+
+/// Whether a variant of the tasks has a run in the ROCP abstraction.
+#[derive(Debug)]
+pub enum Feasibility {
+    /// A candidate plan whose every transition the ROCP enabled (not validated).
+    Plan(Box<Plan>),
+    /// No accepting run: the search's reason.
+    NoPlan(NoPlanReason),
+    /// Undecided: a limit was hit, or a task could not be lowered (the diagnostic says which).
+    Unknown(Box<Diagnostic>),
+}
+
+/// Searches the ROCP abstraction with the tasks `tasks` (one per agent, `None` for `true`)
+/// instead of the model's, by the same refinement loop as [`synth`] without validation: the
+/// transitions already decided are taken from `decided` (and new decisions added to it), those
+/// blocked by validation (`invalidated`) stay blocked. Used by the explanations of SEMANTICS
+/// §10 to test a task alone, a subset of conjuncts, or the tasks of one component.
+pub fn feasible(
+    model: &Model,
+    compiled: &[Compiled],
+    tasks: &[Option<&mitl::formula::Formula>],
+    decided: &mut BTreeMap<TransitionKey, TransitionResult>,
+    invalidated: &[Invalidated],
+    limits: &SearchLimits,
+) -> Feasibility {
+    let tbas = match lower_tasks(model, tasks) {
+        Ok(t) => t,
+        Err(d) => return Feasibility::Unknown(Box::new(d)),
+    };
+    let oracle = RocpOracle::new(model, compiled);
+    let optimistic = OptimisticOracle { model };
+    let mut abs = Abstraction::new(&optimistic, &model.grid);
+    for (k, r) in decided.iter() {
+        if !r.enabled {
+            abs.record(k, r.clone());
+        }
+    }
+    for x in invalidated {
+        abs.block(&x.transition, x.reason.clone());
+    }
+    let t_start = Instant::now();
+    let mut stats = SynthStats::default();
+    loop {
+        let round = SearchLimits {
+            max_states: limits.max_states.saturating_sub(stats.product_states),
+            max_seconds: limits.max_seconds - t_start.elapsed().as_secs_f64(),
+        };
+        let found = if round.max_seconds <= 0.0 {
+            Ok(SearchOutcome::LimitReached {
+                which: search::Limit::Seconds,
+                explored: stats.product_states,
+            })
+        } else {
+            search_with(model, &tbas, &mut abs, &round)
+        };
+        let plan = match found {
+            Err(d) => return Feasibility::Unknown(Box::new(d)),
+            Ok(SearchOutcome::NoPlan { reason, .. }) => return Feasibility::NoPlan(reason),
+            Ok(o @ SearchOutcome::LimitReached { .. }) => {
+                let d = o
+                    .diagnostic(model)
+                    .unwrap_or_else(|| Diagnostic::error("E0603", "search limit reached"));
+                return Feasibility::Unknown(Box::new(d));
+            }
+            Ok(SearchOutcome::Plan(p)) => p,
+        };
+        stats.product_states += plan.stats.explored;
+        if !decide_candidate(model, &plan, &oracle, &mut abs, decided, &mut stats) {
+            return Feasibility::Plan(Box::new(plan));
+        }
+    }
+}
+
+/// Lowers one task per agent (`None` for `true`) to its TBA, under the model's limits.
+#[allow(clippy::result_large_err)]
+pub fn lower_tasks(
+    model: &Model,
+    tasks: &[Option<&mitl::formula::Formula>],
+) -> Result<Vec<Option<Tba>>, Diagnostic> {
+    let tba_limits = TbaLimits {
+        max_locations: model.limits.max_tba_locations.value,
+        max_formula_size: model.limits.max_formula_size.value,
+    };
+    let mut tbas = Vec::with_capacity(model.agents.len());
+    for (i, ag) in model.agents.iter().enumerate() {
+        match tasks.get(i).copied().flatten() {
+            None => tbas.push(None),
+            Some(f) => {
+                let props: Vec<String> = ag.props.iter().map(|p| p.name.clone()).collect();
+                tbas.push(Some(mitl::lower(
+                    f,
+                    &props,
+                    &model.timing.step,
+                    &tba_limits,
+                )?));
+            }
+        }
+    }
+    Ok(tbas)
+}
+
+/// One search of the product of `tbas` (one per agent, `None` for `true`) over `abs`.
+#[allow(clippy::result_large_err)]
+pub fn search_with(
+    model: &Model,
+    tbas: &[Option<Tba>],
+    abs: &mut Abstraction<'_>,
+    limits: &SearchLimits,
+) -> Result<SearchOutcome, Diagnostic> {
+    let automata: Vec<Box<dyn AgentAutomaton + '_>> = tbas
+        .iter()
+        .map(|t| -> Box<dyn AgentAutomaton + '_> {
+            match t {
+                Some(t) => Box::new(Interned::new(t, model.timing.step)),
+                None => Box::new(Interned::new(&TrueAutomaton, model.timing.step)),
+            }
+        })
+        .collect();
+    search::search_erased(model, automata, abs, limits)
 }

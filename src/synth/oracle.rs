@@ -129,14 +129,16 @@ impl TransitionOracle for OptimisticOracle<'_> {
     }
 }
 
-impl TransitionOracle for RocpOracle<'_> {
-    fn decide(&self, key: &TransitionKey) -> TransitionResult {
+impl RocpOracle<'_> {
+    /// The ROCP of `key` at `z = 0`, or why there is none: the start is disconnected, no sound
+    /// bounds exist for the tightening, or the instance is invalid.
+    fn problem(&self, key: &TransitionKey) -> Result<(Problem, Vec<[f64; 2]>), String> {
         let model = self.model;
         if let Some(why) = disconnected_start(model, key) {
-            return TransitionResult::blocked(why);
+            return Err(why);
         }
         let (x0, nbrs) = start_positions(model, key);
-        let tight = match tightening(
+        let tight = tightening(
             model,
             self.compiled,
             key.agent,
@@ -145,20 +147,49 @@ impl TransitionOracle for RocpOracle<'_> {
             &key.context,
             x0,
             0,
-        ) {
-            Ok(t) => t,
-            Err(e) => {
-                return TransitionResult::blocked(format!(
-                    "no sound bounds for the robust tightening: {e}"
-                ))
-            }
-        };
-        let p = match rocp::build(model, key.agent, x0, key.cell, key.dir, 0, &nbrs, tight) {
-            Ok(p) => p,
-            Err(d) => return TransitionResult::blocked(d.message),
+        )
+        .map_err(|e| format!("no sound bounds for the robust tightening: {e}"))?;
+        let p = rocp::build(model, key.agent, x0, key.cell, key.dir, 0, &nbrs, tight)
+            .map_err(|d| d.message)?;
+        Ok((p, nbrs))
+    }
+
+    /// The ROCP of a transition and its proof of infeasibility (the binding constraint with its
+    /// numbers), `None` if the ROCP is not infeasible (blocked for another reason, a solver
+    /// failure, or enabled). `rocp::report::explain_infeasible` turns it into a diagnostic.
+    pub fn infeasibility(&self, key: &TransitionKey) -> Option<(Problem, rocp::Infeasibility)> {
+        let (p, _) = self.problem(key).ok()?;
+        match rocp::solve(&p, &self.compiled[key.agent], None) {
+            Outcome::Infeasible(inf) => Some((p, inf)),
+            _ => None,
+        }
+    }
+}
+
+impl TransitionOracle for RocpOracle<'_> {
+    fn decide(&self, key: &TransitionKey) -> TransitionResult {
+        let (p, nbrs) = match self.problem(key) {
+            Ok(x) => x,
+            Err(why) => return TransitionResult::blocked(why),
         };
         let f: &dyn Coupling = &self.compiled[key.agent];
-        match rocp::solve(&p, f, None) {
+        // Feasibility only: the binding constraint of an infeasible ROCP is diagnosed later,
+        // for the transitions an explanation needs (`infeasibility`).
+        let outcome = match rocp::decide(&p, f, None) {
+            rocp::Decision::Outcome(o) => o,
+            rocp::Decision::Infeasible {
+                evidence, slack, ..
+            } => {
+                return TransitionResult::blocked(match evidence {
+                    rocp::Evidence::Slack => format!(
+                        "the ROCP is infeasible (sequential convex programming converged with dynamics slack {})",
+                        rocp::report::sig(slack, 4)
+                    ),
+                    _ => "the ROCP is infeasible (clarabel proved the convex subproblem infeasible)".into(),
+                })
+            }
+        };
+        match outcome {
             Outcome::Feasible(sol) => match simulate_open_loop(&p, f, &sol.inputs) {
                 Ok(()) => TransitionResult::enabled(sol.cost),
                 Err(open_loop) => {

@@ -1,0 +1,310 @@
+//! Class 3 of SEMANTICS §10: the dynamics block every run. The transitions that were needed
+//! and blocked, each with its binding constraint at the spec's spans.
+//!
+//! "Needed" is made precise by deletion, as for conjuncts: start from every transition of the
+//! component the ROCP (or validation) blocked; the search with all of them blocked and every
+//! undecided move assumed enabled has no run (that is how synthesis ended). Drop each blocked
+//! transition in turn while the rest still leaves no run. What remains is a minimal set of
+//! blocked transitions that rules out every run: enabling any one of them (the others blocked)
+//! gives the search a candidate run.
+
+use super::conjuncts::Stopped;
+use super::Explainer;
+use crate::abstraction::{Abstraction, TransitionKey, TransitionResult, Verdict};
+use crate::diag::Diagnostic;
+use crate::mitl::formula::Formula;
+use crate::model::Model;
+use crate::rocp::report::sig_up;
+use crate::rocp::Binding;
+use crate::search::{SearchLimits, SearchOutcome};
+use crate::synth::{self, OptimisticOracle, RocpOracle};
+
+/// The most blocked transitions explained one by one (the rest are counted).
+const MAX_DETAILED: usize = 6;
+
+/// How a transition reads in a note: "`a` from (0, 5) to (0, 4) (S), with `b` at (1, 1)".
+pub fn describe(model: &Model, key: &TransitionKey) -> String {
+    let name = |g: usize| model.agents.get(g).map(|a| a.name.as_str()).unwrap_or("?");
+    let mut s = format!(
+        "`{}` from {} to {} ({})",
+        name(key.agent),
+        key.cell,
+        key.target(),
+        key.dir.name()
+    );
+    let nbrs = model
+        .agents
+        .get(key.agent)
+        .map(|a| a.neighbours.clone())
+        .unwrap_or_default();
+    if key.initial {
+        s.push_str(", from the start positions");
+    } else if !nbrs.is_empty() {
+        let ctx: Vec<String> = nbrs
+            .iter()
+            .zip(&key.context)
+            .map(|(&j, c)| format!("`{}` at {c}", name(j)))
+            .collect();
+        s.push_str(&format!(", with {}", ctx.join(", ")));
+    }
+    s
+}
+
+/// Why a blocked transition is blocked, in one line.
+pub fn reason(r: &TransitionResult) -> String {
+    match &r.verdict {
+        Verdict::Blocked { reason } => reason.clone(),
+        Verdict::Invalidated { reason } => format!("failed in closed-loop validation: {reason}"),
+        Verdict::SolverFailure { status } => format!("solver failure ({status})"),
+        Verdict::Enabled { .. } => "enabled".into(),
+    }
+}
+
+/// The E0607 diagnostic with the transitions whose ROCP the solver did not solve.
+pub fn solver_failures(ex: &Explainer<'_>, agents: &[usize], mut base: Diagnostic) -> Diagnostic {
+    let failed: Vec<&TransitionKey> = ex
+        .decided
+        .iter()
+        .filter(|(k, r)| {
+            agents.contains(&k.agent) && matches!(r.verdict, Verdict::SolverFailure { .. })
+        })
+        .map(|(k, _)| k)
+        .collect();
+    for k in failed.iter().take(MAX_DETAILED) {
+        let status = match ex.decided.get(*k).map(|r| &r.verdict) {
+            Some(Verdict::SolverFailure { status }) => status.as_str(),
+            _ => "",
+        };
+        base = base.with_note(format!(
+            "not decided: {} (solver status {status})",
+            describe(ex.model, k)
+        ));
+    }
+    if failed.len() > MAX_DETAILED {
+        base = base.with_note(format!(
+            "and {} more transitions not decided",
+            failed.len() - MAX_DETAILED
+        ));
+    }
+    base
+}
+
+/// The minimal set of blocked transitions of `agents` that leaves `tasks` without a run.
+pub fn needed_blocked(
+    ex: &mut Explainer<'_>,
+    agents: &[usize],
+    tasks: &[Option<Formula>],
+) -> Result<Vec<(TransitionKey, TransitionResult)>, Stopped> {
+    let model = ex.model;
+    let mut blocked: Vec<(TransitionKey, TransitionResult)> = ex
+        .decided
+        .iter()
+        .filter(|(k, r)| agents.contains(&k.agent) && !r.enabled)
+        .map(|(k, r)| (k.clone(), r.clone()))
+        .collect();
+    for x in &ex.invalidated {
+        if agents.contains(&x.transition.agent) {
+            blocked.retain(|(k, _)| *k != x.transition);
+            blocked.push((
+                x.transition.clone(),
+                TransitionResult {
+                    enabled: false,
+                    verdict: Verdict::Invalidated {
+                        reason: x.reason.clone(),
+                    },
+                    payload: None,
+                },
+            ));
+        }
+    }
+    blocked.sort_by(|a, b| a.0.cmp(&b.0));
+    let refs: Vec<Option<&Formula>> = tasks.iter().map(|t| t.as_ref()).collect();
+    let tbas = synth::lower_tasks(model, &refs).map_err(|d| Stopped(d.message))?;
+    let optimistic = OptimisticOracle { model };
+    let limits = SearchLimits::from_model(model);
+    let has_run = |set: &[usize], ex: &mut Explainer<'_>| -> Result<bool, Stopped> {
+        ex.spend()?;
+        let mut abs = Abstraction::new(&optimistic, &model.grid);
+        for &i in set {
+            let (k, r) = &blocked[i];
+            abs.record(k, r.clone());
+        }
+        match synth::search_with(model, &tbas, &mut abs, &limits) {
+            Err(d) => Err(Stopped(d.message)),
+            Ok(SearchOutcome::Plan(_)) => Ok(true),
+            Ok(SearchOutcome::NoPlan { .. }) => Ok(false),
+            Ok(o) => Err(Stopped(
+                o.diagnostic(model)
+                    .map(|d| d.message)
+                    .unwrap_or_else(|| "search limit reached".into()),
+            )),
+        }
+    };
+    let all: Vec<usize> = (0..blocked.len()).collect();
+    if has_run(&all, ex)? {
+        // Not blocked by these transitions alone (cannot happen after synthesis ended without
+        // a plan on the same tasks; possible for a variant).
+        return Ok(Vec::new());
+    }
+    let keep =
+        super::conjuncts::minimal_infeasible_subset(blocked.len(), |s| Ok(!has_run(s, ex)?))?;
+    Ok(keep.into_iter().map(|i| blocked[i].clone()).collect())
+}
+
+/// Class 3: the dynamics block every run of `tasks` in the component `agents`. The headline
+/// (E0608) names the needed blocked transitions; one diagnostic per ROCP-infeasible one
+/// follows (E0540–E0544, with the binding constraint's numbers and spans).
+pub fn explain(
+    ex: &mut Explainer<'_>,
+    agents: &[usize],
+    tasks: &[Option<Formula>],
+    explored_note: Option<String>,
+) -> Vec<Diagnostic> {
+    let model = ex.model;
+    let whatever = tasks.iter().all(|t| t.is_none());
+    let name = |g: usize| model.agents.get(g).map(|a| a.name.as_str()).unwrap_or("?");
+    // The tasks the explanation is about: `tasks`, or every task of the component when even
+    // the task `true` has no run.
+    let tasked: Vec<usize> = agents
+        .iter()
+        .copied()
+        .filter(|&g| {
+            if whatever {
+                model
+                    .agents
+                    .get(g)
+                    .map(|a| a.task.is_some())
+                    .unwrap_or(false)
+            } else {
+                tasks.get(g).map(|t| t.is_some()).unwrap_or(false)
+            }
+        })
+        .collect();
+    let whose = tasked
+        .iter()
+        .map(|&g| format!("`{}`", name(g)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let all_names = agents
+        .iter()
+        .map(|&g| format!("`{}`", name(g)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut d = Diagnostic::error(
+        "E0608",
+        if whatever {
+            format!("the dynamics leave {all_names} no run at all, whatever the tasks")
+        } else {
+            format!("the dynamics block every run that satisfies the task of {whose}")
+        },
+    );
+    for (n, &g) in tasked.iter().enumerate() {
+        if let Some(t) = model.agents.get(g).and_then(|a| a.task.as_ref()) {
+            d = if n == 0 {
+                d.at(t.span, "this task")
+            } else {
+                d.with_label(t.span, "and this task")
+            };
+        }
+    }
+    d = d.with_note(if whatever {
+        "agents move at every step (SEMANTICS §3), and the ROCP blocks some move that every infinite run needs, even with every task replaced by `true`"
+    } else {
+        "with every move between adjacent cells allowed the task has runs, so the geometry alone does not rule it out"
+    });
+    let blocked_total = ex
+        .decided
+        .iter()
+        .filter(|(k, r)| agents.contains(&k.agent) && !r.enabled)
+        .count();
+    let mut out = Vec::new();
+    match needed_blocked(ex, agents, tasks) {
+        Err(Stopped(why)) => {
+            d = d.with_note(format!(
+                "the needed transitions were not isolated: the deletion stopped at {why}"
+            ));
+        }
+        Ok(cut) if cut.is_empty() => {
+            d = d.with_note("no set of blocked transitions explains it (this is a bug of ours; please report the spec)");
+        }
+        Ok(cut) => {
+            let owners: std::collections::BTreeSet<usize> =
+                cut.iter().map(|(k, _)| k.agent).collect();
+            if whatever {
+                // No task is to blame: point at the agents whose moves are blocked.
+                d.primary = None;
+                d.secondary.clear();
+                for (n, &g) in owners.iter().enumerate() {
+                    if let Some(ag) = model.agents.get(g) {
+                        let l = format!("every run needs a blocked move of `{}`", ag.name);
+                        d = if n == 0 {
+                            d.at(ag.name_span, l)
+                        } else {
+                            d.with_label(ag.name_span, l)
+                        };
+                    }
+                }
+            }
+            let owners = owners
+                .iter()
+                .map(|&g| format!("`{}`", name(g)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            d = d.with_note(format!(
+                "{} of the {blocked_total} transitions the ROCP decided and blocked {} needed, all of {owners}: every run uses one of them (a minimal set, by deletion: enabling any one of them gives the search a run)",
+                cut.len(),
+                if cut.len() == 1 { "is" } else { "are" }
+            ));
+            let oracle = RocpOracle::new(model, &ex.compiled);
+            let mut input_needed: Vec<f64> = Vec::new();
+            let mut all_input = true;
+            for (i, (k, r)) in cut.iter().enumerate() {
+                let inf = if i < MAX_DETAILED {
+                    oracle.infeasibility(k)
+                } else {
+                    None
+                };
+                let why = match &inf {
+                    Some((_, inf)) => crate::rocp::report::binding_text(&inf.binding),
+                    None => reason(r),
+                };
+                if i < MAX_DETAILED {
+                    d = d.with_note(format!("needed and blocked: {}: {why}", describe(model, k)));
+                }
+                match &inf {
+                    Some((_, x)) => match &x.binding {
+                        Binding::InputBound { needed, .. } => input_needed.push(*needed),
+                        _ => all_input = false,
+                    },
+                    None => all_input = false,
+                }
+                if let Some((p, inf)) = inf {
+                    let mut sub = crate::rocp::report::explain_infeasible(model, k.agent, &p, &inf);
+                    sub.message = format!("{} (needed)", sub.message);
+                    out.push(sub);
+                }
+            }
+            if cut.len() > MAX_DETAILED {
+                d = d.with_note(format!(
+                    "and {} more needed transitions",
+                    cut.len() - MAX_DETAILED
+                ));
+            }
+            if all_input && cut.len() <= MAX_DETAILED && !input_needed.is_empty() {
+                let most = input_needed.iter().cloned().fold(0.0, f64::max);
+                let least = input_needed.iter().cloned().fold(f64::INFINITY, f64::min);
+                d = d.with_help(format!(
+                    "every needed transition is bound by the input bound: u_max must be at least {} to enable one of them, and at least {} to enable all {} (other transitions may then be needed)",
+                    sig_up(least, 4),
+                    sig_up(most, 4),
+                    input_needed.len()
+                ));
+            }
+        }
+    }
+    if let Some(n) = explored_note {
+        d = d.with_note(n);
+    }
+    out.insert(0, d);
+    out
+}
