@@ -50,13 +50,7 @@ pub fn sig_up(x: f64, digits: usize) -> String {
     if !x.is_finite() || x <= 0.0 || x.abs() < 1e-4 || x.abs() >= 1e9 {
         return sig(x, digits);
     }
-    let mag = x.log10().floor() as i32;
-    let factor = 10f64.powi(digits as i32 - 1 - mag);
-    let mut r = (x * factor).ceil() / factor;
-    if r < x {
-        r = ((x * factor).ceil() + 1.0) / factor;
-    }
-    sig(r, digits + 1)
+    sig(super::scp::round_up_sig(x, digits as u32), digits + 1)
 }
 
 fn v2(v: [f64; 2]) -> String {
@@ -384,7 +378,7 @@ pub fn explain_infeasible(
         )
         .at(ag.umax_span, format!("u_max = {} here", sig(*umax, 4)))
         .with_note(format!(
-            "with u_max = {} the transition is feasible (found by bisection, relative accuracy 1e-4)",
+            "with u_max = {} the transition is feasible (bisection on its ROCP to a relative 1e-4, rounded up and solved again at this value)",
             sig_up(*needed, 4)
         ))
         .with_help(format!(

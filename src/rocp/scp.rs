@@ -36,8 +36,9 @@ pub enum Tightened {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Binding {
-    /// Feasible with a larger input bound; `needed` is the smallest bound found feasible
-    /// (bisection to a relative 1e-4, an upper estimate).
+    /// Feasible with a larger input bound; `needed` is the smallest bound found feasible by
+    /// bisection on cold solves (as the transition oracle solves) to a relative 1e-4, rounded
+    /// up to four significant digits and verified feasible at that value.
     InputBound { needed: f64, umax: f64 },
     /// Feasible without the corridor. `margin` is the smallest (tightened) corridor margin of
     /// the closest trajectory found (negative: outside), at time offset `at` (a sample or a
@@ -980,6 +981,47 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
         q.umax = u;
         q
     };
+    // The threshold is bisected with cold solves, exactly as the transition oracle decides
+    // (`solve` from no guess, the problem's own SCP budget), so that "feasible with u_max = X"
+    // means what synthesis would find; warm starts make SCP path-dependent.
+    let cold = |q: &Problem| -> bool {
+        empty_sets(q).is_none()
+            && matches!(run(q, f, None), Core::Feasible(s) if violation(q, &s.states, &s.inputs) <= 1e-6 * scale(q))
+    };
+    if cold(&with_umax(big)) {
+        let (mut lo, mut hi) = (p.umax, big);
+        let mut solves = 0;
+        while hi - lo > 1e-4 * hi && solves < 40 {
+            solves += 1;
+            let mid = if hi / lo > 4.0 {
+                (lo * hi).sqrt()
+            } else {
+                0.5 * (lo + hi)
+            };
+            if cold(&with_umax(mid)) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        // Report a value with four significant digits that is itself verified feasible (SCP
+        // near the threshold is not exactly monotone in u_max): round up, then step up in the
+        // last digit until a cold solve succeeds.
+        let mut x = round_up_sig(hi, 4);
+        for _ in 0..20 {
+            if cold(&with_umax(x)) {
+                return Binding::InputBound {
+                    needed: x,
+                    umax: p.umax,
+                };
+            }
+            x = round_up_sig(x * (1.0 + 1e-9) + ulp_sig(x, 4) * 0.5, 4);
+        }
+        return Binding::InputBound {
+            needed: hi,
+            umax: p.umax,
+        };
+    }
     if let Some(mut best) = feasible(&with_umax(big), f, last_u) {
         let (mut lo, mut hi) = (p.umax, big);
         let mut solves = 0;
@@ -1007,6 +1049,21 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
         distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
         eps: p.terminal_radius(),
     }
+}
+
+/// The smallest number of `digits` significant digits that is at least `x` (up to rounding of
+/// the last binary digit).
+pub fn round_up_sig(x: f64, digits: u32) -> f64 {
+    if !x.is_finite() || x <= 0.0 {
+        return x;
+    }
+    let u = ulp_sig(x, digits);
+    ((x / u) * (1.0 - 1e-12)).ceil() * u
+}
+
+/// One unit in the last of `digits` significant digits of `x > 0`.
+fn ulp_sig(x: f64, digits: u32) -> f64 {
+    10f64.powi(x.log10().floor() as i32 + 1 - digits as i32)
 }
 
 /// Smallest tightened corridor margin of the prediction under `us`, over the samples 1..=N and

@@ -1,0 +1,304 @@
+//! The numbers and claims of the why-no-plan explanations (SEMANTICS §10), each checked
+//! independently of the explanation that made it:
+//! - a minimal infeasible subset (E0610) is infeasible, and dropping any one of its conjuncts
+//!   makes the remainder feasible: each variant is written back into the spec's text and run
+//!   through the whole pipeline (check, synth, closed-loop validation);
+//! - a u_max threshold (E0540 under E0608) holds: the transition's ROCP, rebuilt from the spec
+//!   with `umax` set to the threshold, is feasible, and with 0.2 % less it is infeasible;
+//! - a coupling conflict (E0609): each task alone gives a validated plan, and the conflict's
+//!   distance is the geometry's.
+
+use mitlc::diag::Diagnostic;
+use mitlc::geometry::{Dir, Hex};
+use mitlc::model::Model;
+use mitlc::synth::{self, SynthOptions, SynthOutcome};
+use std::path::Path;
+
+fn source(path: &str) -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).expect("spec")
+}
+
+fn model_of(src: &str) -> Model {
+    let out = mitlc::check::check(src);
+    assert!(
+        !mitlc::diag::has_errors(&out.diagnostics),
+        "{:?}",
+        out.diagnostics
+    );
+    out.model.expect("spec checks")
+}
+
+enum Run {
+    Plan,
+    NoPlan(Vec<Diagnostic>),
+    Other(String),
+}
+
+fn run(src: &str) -> Run {
+    let m = model_of(src);
+    let res = synth::synth(&m, &SynthOptions::default(), &|_| {});
+    match &res.outcome {
+        SynthOutcome::Validated { .. } => Run::Plan,
+        SynthOutcome::NoPlan { outcome, .. } => {
+            Run::NoPlan(mitlc::explain::no_plan(&m, outcome, &res))
+        }
+        SynthOutcome::Limit { diagnostic } => Run::Other(diagnostic.message.clone()),
+        SynthOutcome::Error { diagnostics } => Run::Other(format!("{diagnostics:?}")),
+    }
+}
+
+fn diagnostics(path: &str) -> (String, Vec<Diagnostic>) {
+    let src = source(path);
+    match run(&src) {
+        Run::NoPlan(d) => (src, d),
+        Run::Plan => panic!("{path} has a plan"),
+        Run::Other(o) => panic!("{path}: {o}"),
+    }
+}
+
+/// Replaces byte ranges of `src` (non-overlapping) by texts.
+fn edit(src: &str, mut edits: Vec<(usize, usize, String)>) -> String {
+    edits.sort_by(|a, b| b.0.cmp(&a.0));
+    let mut s = src.to_string();
+    for (a, b, t) in edits {
+        s.replace_range(a..b, &t);
+    }
+    s
+}
+
+/// The spec with each agent's task replaced by the conjunction of the given conjunct spans
+/// (the agent's task removed when it has none of them).
+fn with_conjuncts(src: &str, model: &Model, spans: &[mitlc::span::Span]) -> String {
+    let mut edits = Vec::new();
+    for ag in &model.agents {
+        let Some(t) = &ag.task else { continue };
+        let mine: Vec<&str> = spans
+            .iter()
+            .filter(|s| s.start >= t.span.start && s.end <= t.span.end)
+            .map(|s| &src[s.start..s.end])
+            .collect();
+        if mine.is_empty() {
+            edits.push((t.span.start, t.span.end, String::new()));
+        } else {
+            let f = mine
+                .iter()
+                .map(|x| format!("({x})"))
+                .collect::<Vec<_>>()
+                .join(" && ");
+            edits.push((t.formula.span.start, t.formula.span.end, f));
+        }
+    }
+    edit(src, edits)
+}
+
+fn subset_spans(d: &Diagnostic) -> Vec<mitlc::span::Span> {
+    let mut spans = vec![d.primary.as_ref().expect("primary").span];
+    spans.extend(d.secondary.iter().map(|l| l.span));
+    spans
+}
+
+fn check_minimal(path: &str, expected_size: usize) {
+    let (src, diags) = diagnostics(path);
+    let m = model_of(&src);
+    let mis = diags
+        .iter()
+        .find(|d| d.code == "E0610")
+        .unwrap_or_else(|| panic!("{path}: no E0610 in {diags:?}"));
+    let spans = subset_spans(mis);
+    assert_eq!(spans.len(), expected_size, "{path}: {mis:?}");
+    // The subset alone is infeasible...
+    match run(&with_conjuncts(&src, &m, &spans)) {
+        Run::NoPlan(_) => {}
+        Run::Plan => panic!("{path}: the subset alone has a plan"),
+        Run::Other(o) => panic!("{path}: the subset alone: {o}"),
+    }
+    // ...and dropping any one of its conjuncts leaves a spec with a validated plan.
+    for i in 0..spans.len() {
+        let mut rest = spans.clone();
+        let dropped = rest.remove(i);
+        let variant = with_conjuncts(&src, &m, &rest);
+        match run(&variant) {
+            Run::Plan => {}
+            Run::NoPlan(d) => panic!(
+                "{path}: without `{}` still no plan: {:?}",
+                &src[dropped.start..dropped.end],
+                d.first().map(|x| &x.message)
+            ),
+            Run::Other(o) => panic!("{path}: {o}"),
+        }
+    }
+}
+
+#[test]
+fn a_minimal_infeasible_subset_within_a_task_is_minimal() {
+    check_minimal("tests/synth/E0610_two_deadlines_apart.mitlsys", 2);
+}
+
+#[test]
+fn a_minimal_infeasible_subset_across_coupled_tasks_is_minimal() {
+    check_minimal("tests/synth/E0609_coupled_agents_pulled_apart.mitlsys", 2);
+}
+
+/// Every `(a, b)` pair of numbers in `s`, in order.
+fn pairs(s: &str) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let mut rest = s;
+    while let Some(i) = rest.find('(') {
+        rest = &rest[i + 1..];
+        let Some(j) = rest.find(')') else { break };
+        let inner = &rest[..j];
+        let parts: Vec<&str> = inner.split(',').map(|x| x.trim()).collect();
+        if parts.len() == 2 {
+            if let (Ok(a), Ok(b)) = (parts[0].parse::<f64>(), parts[1].parse::<f64>()) {
+                out.push((a, b));
+            }
+        }
+    }
+    out
+}
+
+fn hex(p: (f64, f64)) -> Hex {
+    Hex::new(p.0 as i32, p.1 as i32)
+}
+
+/// The number after `marker` in `s`.
+fn number_after(s: &str, marker: &str) -> f64 {
+    let i = s
+        .find(marker)
+        .unwrap_or_else(|| panic!("`{marker}` not in `{s}`"))
+        + marker.len();
+    let t: String = s[i..]
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.')
+        .collect();
+    t.parse()
+        .unwrap_or_else(|_| panic!("no number after `{marker}` in `{s}`"))
+}
+
+/// Whether the ROCP of `agent`'s transition from `cell` in `dir`, with its neighbours at the
+/// centres of `context` (in neighbour order), is feasible in the spec `src`.
+fn rocp_feasible(src: &str, agent: &str, cell: Hex, dir: Dir, context: &[Hex]) -> bool {
+    let m = model_of(src);
+    let g = m
+        .agents
+        .iter()
+        .position(|a| a.name == agent)
+        .expect("agent");
+    let ag = &m.agents[g];
+    let f = mitlc::dynamics::Compiled::try_new(&ag.dynamics.coupling, ag.neighbours.len())
+        .expect("compiles");
+    let nbrs: Vec<[f64; 2]> = context.iter().map(|c| m.grid.center(*c)).collect();
+    let p = mitlc::rocp::build(
+        &m,
+        g,
+        m.grid.center(cell),
+        cell,
+        dir,
+        0,
+        &nbrs,
+        mitlc::rocp::Tightening::Nominal,
+    )
+    .expect("ROCP builds");
+    mitlc::rocp::solve(&p, &f, None).is_feasible()
+}
+
+fn check_umax_thresholds(path: &str) {
+    let (src, diags) = diagnostics(path);
+    let head = diags.iter().find(|d| d.code == "E0608").expect("E0608");
+    let subs: Vec<&Diagnostic> = diags.iter().filter(|d| d.code == "E0540").collect();
+    assert!(!subs.is_empty(), "{path}: no E0540 in {diags:?}");
+    for sub in subs {
+        let help = sub.help.as_deref().expect("help");
+        let x = number_after(help, "u_max must be at least ");
+        // "agent `a1` cannot move from (0, 5) to (1, 5) (NE) in T = 3: ..."
+        let agent = sub.message.split('`').nth(1).expect("agent name");
+        let ps = pairs(&sub.message);
+        let (from, to) = (hex(ps[0]), hex(ps[1]));
+        let dir = Dir::ALL
+            .into_iter()
+            .find(|d| from.step(*d) == to)
+            .expect("adjacent");
+        // The context of this transition, from the headline's note about it.
+        let note = head
+            .notes
+            .iter()
+            .find(|n| {
+                n.starts_with("needed and blocked")
+                    && n.contains(&format!("`{agent}` from {from} to {to}"))
+            })
+            .expect("note of the transition");
+        let before_reason = note.split(": ").nth(1).expect("transition text");
+        let context: Vec<Hex> = pairs(before_reason).into_iter().skip(2).map(hex).collect();
+        let umax_span = sub.primary.as_ref().expect("primary at umax").span;
+        let at = |u: f64| {
+            edit(
+                &src,
+                vec![(umax_span.start, umax_span.end, format!("umax = {u};"))],
+            )
+        };
+        assert!(
+            rocp_feasible(&at(x), agent, from, dir, &context),
+            "{path}: {from} -> {to} infeasible at the claimed u_max {x}"
+        );
+        let below = x * (1.0 - 2e-3);
+        assert!(
+            !rocp_feasible(&at(below), agent, from, dir, &context),
+            "{path}: {from} -> {to} feasible at {below}, below the claimed {x}"
+        );
+    }
+}
+
+#[test]
+fn u_max_thresholds_hold_just_above_and_fail_just_below() {
+    check_umax_thresholds("tests/synth/E0608_umax_too_small.mitlsys");
+}
+
+#[test]
+fn the_paper_with_u_max_too_small_names_the_input_bound_each_move_needs() {
+    check_umax_thresholds("tests/synth/E0608_paper_umax_too_small.mitlsys");
+}
+
+#[test]
+fn a_coupling_conflict_has_each_task_feasible_alone_and_the_geometrys_distance() {
+    let path = "tests/synth/E0609_coupled_agents_pulled_apart.mitlsys";
+    let (src, diags) = diagnostics(path);
+    let m = model_of(&src);
+    let d = diags.iter().find(|d| d.code == "E0609").expect("E0609");
+    // Each task alone (the other removed from the text) has a validated plan.
+    for ag in &m.agents {
+        let t = ag.task.as_ref().expect("task");
+        let alone = with_conjuncts(&src, &m, &[t.formula.span]);
+        match run(&alone) {
+            Run::Plan => {}
+            _ => panic!("the task of `{}` alone has no plan", ag.name),
+        }
+    }
+    // The conflict: the target cell's terminal ball lies beyond the sensing radius from the
+    // neighbour's cell centre.
+    let conflict = d
+        .notes
+        .iter()
+        .find(|n| n.contains("conflict at step"))
+        .expect("conflict note");
+    let ps = pairs(conflict);
+    let (target, nbr) = (hex(ps[1]), hex(ps[2]));
+    let gap = d
+        .notes
+        .iter()
+        .find(|n| n.starts_with("the terminal set of the target cell lies at least"))
+        .expect("distance note");
+    let claimed = number_after(gap, "lies at least ");
+    let radius = number_after(gap, "beyond the radius ");
+    let (a, b) = (m.grid.center(target), m.grid.center(nbr));
+    let centres = (a[0] - b[0]).hypot(a[1] - b[1]);
+    let eps = m.agents[0].controller.terminal.value;
+    assert!(
+        claimed >= centres - eps - 1e-3 && claimed <= centres + 1e-3,
+        "claimed {claimed}, centres {centres}, ε {eps}"
+    );
+    assert!(claimed > radius && radius <= m.agents[0].sensing);
+    // The step: `t = μ·T`.
+    let mu = number_after(conflict, "conflict at step ");
+    let t = number_after(conflict, "(t = ");
+    assert_eq!(t, mu * mitlc::rational::to_f64(&m.timing.step));
+}
