@@ -58,7 +58,7 @@ fn diagnostics(path: &str) -> (String, Vec<Diagnostic>) {
 
 /// Replaces byte ranges of `src` (non-overlapping) by texts.
 fn edit(src: &str, mut edits: Vec<(usize, usize, String)>) -> String {
-    edits.sort_by(|a, b| b.0.cmp(&a.0));
+    edits.sort_by_key(|e| std::cmp::Reverse(e.0));
     let mut s = src.to_string();
     for (a, b, t) in edits {
         s.replace_range(a..b, &t);
