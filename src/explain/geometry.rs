@@ -179,6 +179,8 @@ fn reach(ctx: &Ctx, invs: &[&Inv], bound_steps: usize) -> Reach {
 #[derive(Debug, PartialEq)]
 struct EvFacts {
     in_window: bool,
+    /// Whether some step time (occupiable or not) lies in the window.
+    window_has_step: bool,
     before: Option<usize>,
     after: Option<usize>,
 }
@@ -186,10 +188,12 @@ struct EvFacts {
 fn ev_facts(ctx: &Ctx, ev: &Ev, v: &[Vec<bool>]) -> Option<EvFacts> {
     let mut f = EvFacts {
         in_window: false,
+        window_has_step: false,
         before: None,
         after: None,
     };
     for (mu, set) in v.iter().enumerate() {
+        f.window_has_step |= ev.iv.contains(&ctx.time(mu)?);
         if !set.iter().zip(&ev.sat).any(|(&a, &b)| a && b) {
             continue;
         }
@@ -403,6 +407,12 @@ fn broken(
     };
     let tt = display(&t);
     let ncand = cand.iter().filter(|&&x| x).count();
+    if ncand == 0 && mu == 1 {
+        return d.with_note(format!(
+            "the agent must move at every step, but the start cell {} has no neighbour in the workspace",
+            ag.start_cell
+        ));
+    }
     if ncand == 0 {
         return d.with_note(format!(
             "the agent must move at every step, but at time {} none of the cells it can occupy has a neighbour in the workspace",
@@ -418,9 +428,12 @@ fn broken(
     let culprit = active
         .iter()
         .find(|i| !cand.iter().zip(&i.sat).any(|(&c, &s)| c && s));
-    let what = |inv: &Inv| match &inv.s.kind {
-        FormulaKind::Prop(p) => format!("labelled `{p}`"),
-        _ => format!("satisfying `{}`", inv.s),
+    // "is labelled `p`" / "satisfies `s`", and the negation.
+    let is = |inv: &Inv, yes: bool| match (&inv.s.kind, yes) {
+        (FormulaKind::Prop(p), true) => format!("is labelled `{p}`"),
+        (FormulaKind::Prop(p), false) => format!("is not labelled `{p}`"),
+        (_, true) => format!("satisfies `{}`", inv.s),
+        (_, false) => format!("does not satisfy `{}`", inv.s),
     };
     let span_of = |inv: &Inv| inv.iv.map(|iv| iv.span).unwrap_or(inv.conj.span);
     match culprit {
@@ -431,9 +444,9 @@ fn broken(
             };
             let note = if mu == 0 {
                 format!(
-                    "{head}: the start cell {} is not {}",
+                    "{head}: the start cell {} {}",
                     ag.start_cell,
-                    what(inv)
+                    is(inv, false)
                 )
             } else {
                 let keep = if before.is_empty() {
@@ -449,15 +462,21 @@ fn broken(
                         .position(|&x| x)
                         .map(|k| format!(" {}", ctx.cells[k]))
                         .unwrap_or_default();
-                    format!("the only cell{c} it can occupy at step {mu}{keep}, is not")
+                    format!(
+                        "the only cell{c} it can occupy at step {mu}{keep}, {}",
+                        is(inv, false)
+                    )
                 } else {
-                    format!("none of the {ncand} cells it can occupy at step {mu}{keep}, is")
+                    format!(
+                        "none of the {ncand} cells it can occupy at step {mu}{keep}, {}",
+                        is(inv, true)
+                    )
                 };
                 let cells = format!(
                     "the agent moves to an adjacent cell at every step of T = {}, and {cells}",
                     display(&ctx.step)
                 );
-                format!("{head}: {cells} {}", what(inv))
+                format!("{head}: {cells}")
             };
             d.with_label(span_of(inv), format!("must be broken at time {tt}"))
                 .with_note(note)
@@ -570,7 +589,14 @@ fn eventuality(
                 .with_help(format!("the window would have to end {}", end_at(iv, &t(a))))
         }
         (Some(b), Some(a)) => d
-            .with_label(iv.span, "no step time in here")
+            .with_label(
+                iv.span,
+                if facts.window_has_step {
+                    format!("{what} cannot be occupied at any step time in here")
+                } else {
+                    "no step time in here".to_string()
+                },
+            )
             .with_note(format!(
                 "{what} can be occupied at time {} (step {b}) before {window} opens and at time {} (step {a}) after it closes, but at no time within it{keep}",
                 t(b),
