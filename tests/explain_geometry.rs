@@ -507,3 +507,158 @@ fn unanalysed_formulas_and_bad_indices_do_not_panic() {
     let d = mitlc::explain::geometry::explain(&m, 7, &f, Diagnostic::error("E0605", "t"));
     assert!(d.notes.is_empty());
 }
+
+#[test]
+fn parity_on_a_corridor_is_counted_over_every_walk_and_the_help_re_run() {
+    let src = spec("E0605_parity_on_a_corridor");
+    let m = model(&src);
+    let t = step_of(&m);
+    let goal = prop_cells(&m, "goal");
+    let start = m.agents[0].start_cell;
+    // The workspace is a path: no cell has more than two neighbours.
+    assert!(m.grid.cells().iter().all(|&h| adjacent(&m, h).len() <= 2));
+    let reach = |len: usize| {
+        let mut ok = false;
+        walks(&m, start, len, &|_, _| true, &mut |w| {
+            ok |= goal.contains(&w[len]);
+        });
+        ok
+    };
+    let steps: Vec<usize> = (0..8).filter(|&k| reach(k)).collect();
+    assert_eq!(steps, vec![3, 5, 7], "odd steps from the third on");
+    let in_window = |k: usize| (7.0..=9.0).contains(&(k as f64 * t));
+    assert!(steps.iter().all(|&k| !in_window(k)));
+    assert!((0..8).any(in_window), "the window holds a step time");
+    let before = steps
+        .iter()
+        .copied()
+        .filter(|&k| (k as f64 * t) < 7.0)
+        .max();
+    let after = steps.iter().copied().find(|&k| (k as f64 * t) > 9.0);
+    let (before, after) = (before.expect("before"), after.expect("after"));
+    let (tb, ta) = (before as f64 * t, after as f64 * t);
+    let d = e0605(&src);
+    assert!(
+        has_note(
+            &d,
+            &format!(
+                "at time {tb} (step {before}) before the window [7, 9] opens and at time {ta} (step {after}) after it closes"
+            )
+        ),
+        "{:?}",
+        d.notes
+    );
+    assert_eq!(
+        d.help.as_deref(),
+        Some(
+            format!("the window would have to begin at {tb} or earlier, or end at {ta} or later")
+                .as_str()
+        )
+    );
+    assert_plan(&edit_task(&src, "F[7, 9]", "F[6, 9]"), "F[6, 9]");
+    assert_plan(&edit_task(&src, "F[7, 9]", "F[7, 10]"), "F[7, 10]");
+    assert_e0605(&edit_task(&src, "F[7, 9]", "F[6.5, 9]"), "F[6.5, 9]");
+    assert_e0605(&edit_task(&src, "F[7, 9]", "F[7, 9.5]"), "F[7, 9.5]");
+}
+
+/// The E0605 spec with the dock replaced by the given labels and task.
+fn variant(labels: &str, task: &str) -> String {
+    let src = spec("E0605_dock_cannot_be_kept");
+    let src = edit(
+        &src,
+        "  label dock = cells (3, 0);                  // three steps away\n",
+        labels,
+    );
+    edit_task(&src, "G[6, 20] dock", task)
+}
+
+#[test]
+fn a_start_cell_outside_an_invariance_breaks_it_at_time_0() {
+    let src = variant(
+        "  label safe = cells (1, 0), (0, 1), (1, -1);\n",
+        "G[0, 20] safe",
+    );
+    let m = model(&src);
+    assert!(!prop_cells(&m, "safe").contains(&m.agents[0].start_cell));
+    let d = e0605(&src);
+    assert!(
+        has_note(
+            &d,
+            "`G[0, 20] safe` must be broken at time 0: the start cell (0, 0) is not labelled `safe`"
+        ),
+        "{:?}",
+        d.notes
+    );
+    // Opening the window after 0 lets the rover step into the triangle and stay there.
+    assert_plan(&edit_task(&src, "G[0, 20]", "G[1, 20]"), "G[1, 20]");
+}
+
+#[test]
+fn a_bare_state_conjunct_is_checked_on_the_start_cell() {
+    let src = variant(
+        "  label home = cells (1, 0);\n  label goal = cells (2, 0);\n",
+        "home && F[0, 10] goal",
+    );
+    let d = e0605(&src);
+    assert!(
+        has_note(
+            &d,
+            "`home` does not hold: the start cell (0, 0) is not labelled `home`"
+        ),
+        "{:?}",
+        d.notes
+    );
+}
+
+#[test]
+fn two_invariances_that_cannot_hold_together_are_named_with_the_cell_count() {
+    // At time 4 (step 2) the rover must be in `a` and in `b`: each labels a cell two steps
+    // away, no cell is both.
+    let src = variant(
+        "  label a = cells (2, 0);\n  label b = cells (0, 2);\n",
+        "G[4, 6] a && G[4, 6] b",
+    );
+    let m = model(&src);
+    let t = step_of(&m);
+    let start = m.agents[0].start_cell;
+    // Cells the rover can occupy at step 2 (no constraint before time 4), by enumeration.
+    let mut cand = BTreeSet::new();
+    walks(&m, start, 2, &|_, _| true, &mut |w| {
+        cand.insert(w[2]);
+    });
+    let (a, b) = (prop_cells(&m, "a"), prop_cells(&m, "b"));
+    assert!(cand.iter().any(|h| a.contains(h)) && cand.iter().any(|h| b.contains(h)));
+    assert!(!cand.iter().any(|h| a.contains(h) && b.contains(h)));
+    let d = e0605(&src);
+    let time = 2.0 * t;
+    assert!(
+        has_note(
+            &d,
+            &format!(
+                "`G[4, 6] a` and `G[4, 6] b` cannot both hold at time {time}: each of the {} cells the agent can occupy at step 2 breaks one of them",
+                cand.len()
+            )
+        ),
+        "{:?}",
+        d.notes
+    );
+}
+
+#[test]
+fn a_region_never_reachable_under_an_invariance_is_said_so() {
+    let src = variant(
+        "  label red = cells (2, 0);\n  label west = box [-10, 2] x [-10, 10];\n",
+        "F[0, 20] red && G[0, inf) west",
+    );
+    let m = model(&src);
+    assert!(prop_cells(&m, "red").is_disjoint(&prop_cells(&m, "west")));
+    let d = e0605(&src);
+    assert!(
+        has_note(
+            &d,
+            "a cell labelled `red` can be occupied at no time (under `G[0, inf) west`)"
+        ),
+        "{:?}",
+        d.notes
+    );
+}

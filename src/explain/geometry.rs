@@ -484,8 +484,12 @@ fn broken(
         None => {
             let names: Vec<String> = active.iter().map(|i| format!("`{}`", i.conj)).collect();
             let mut d = d.with_note(format!(
-                "{} cannot all hold at time {tt}: each of the {ncand} cells the agent can occupy at step {mu} breaks one of them",
-                names.join(", ")
+                "{} cannot {} hold at time {tt}: each of the {ncand} cells the agent can occupy at step {mu} breaks one of them",
+                match names.as_slice() {
+                    [a, b] => format!("{a} and {b}"),
+                    _ => names.join(", "),
+                },
+                if names.len() == 2 { "both" } else { "all" }
             ));
             for inv in active {
                 d = d.with_label(span_of(inv), format!("broken at time {tt}"));
