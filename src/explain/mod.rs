@@ -195,18 +195,20 @@ fn subset_diagnostic(
         .collect::<Vec<_>>()
         .join(" and ");
     let k = keep.len();
+    let tasks_word = if agents.len() > 1 { "tasks" } else { "task" };
     let mut d = Diagnostic::error(
         "E0610",
-        format!(
-            "{} of the {} conjuncts of the task{} of {whose} cannot hold together",
-            if k == 1 {
-                "one".to_string()
-            } else {
-                k.to_string()
-            },
-            all.len(),
-            if agents.len() > 1 { "s" } else { "" }
-        ),
+        if k == all.len() {
+            format!(
+                "the {k} conjuncts of the {tasks_word} of {whose} cannot hold together, and each one is needed for the conflict"
+            )
+        } else {
+            format!(
+                "{} of the {} conjuncts of the {tasks_word} of {whose} cannot hold together",
+                if k == 1 { "one".to_string() } else { k.to_string() },
+                all.len(),
+            )
+        },
     );
     for (n, &i) in keep.iter().enumerate() {
         let c = &all[i];
