@@ -662,3 +662,23 @@ fn a_region_never_reachable_under_an_invariance_is_said_so() {
         d.notes
     );
 }
+
+/// An invariance broken early is reported even when the task's bounds lie past the limit.
+#[test]
+fn an_early_break_is_found_even_with_bounds_past_the_limit() {
+    let src = variant("  label home = cells (0, 0);\n", "G[0, 10] home");
+    let mut m = model(&src);
+    m.timing.step = mitlc::rational::ratio(1, 10_000).expect("ratio");
+    let f = m.agents[0].task.as_ref().expect("task").formula.clone();
+    const { assert!(10 * 10_000 > mitlc::explain::geometry::MAX_STEPS) };
+    let d = mitlc::explain::geometry::explain(&m, 0, &f, Diagnostic::error("E0605", "test"));
+    // One forced move leaves the single `home` cell: broken at the first step, time T.
+    assert!(
+        has_note(
+            &d,
+            "`G[0, 10] home` must be broken at time 0.0001: the agent moves to an adjacent cell at every step of T = 0.0001, and none of the 6 cells it can occupy at step 1, keeping `G[0, 10] home` until then, is labelled `home`"
+        ),
+        "{:?}",
+        d.notes
+    );
+}

@@ -86,10 +86,10 @@ enum Reach {
     /// `R_step` is empty: `cand` are the cells reachable at `step` by walks that keep every
     /// invariance before it.
     Broken { step: usize, cand: Vec<bool> },
-    /// Every `R_μ` is nonempty; `v[μ]` for `μ < v.len()` are the viable sets, and the steps
-    /// from `v.len()` on repeat those from `period_start` on.
+    /// Every `R_μ` is nonempty; `v[μ]` for `μ < v.len()` are the viable sets `V_μ`, and the
+    /// sets from `v.len()` on repeat earlier ones, all at steps past every bound.
     Periodic { v: Vec<Vec<bool>> },
-    /// The horizon needed exceeds the analysis limit.
+    /// The sets did not repeat within the analysis limit (and no invariance broke before).
     Limit { steps: usize },
     /// A time did not fit the rationals.
     Overflow,
@@ -357,7 +357,7 @@ fn explain_inner(model: &Model, agent: usize, f: &Formula, d: Diagnostic) -> Dia
     match reach(&ctx, &all, bound_steps) {
         Reach::Overflow => d,
         Reach::Limit { steps } => d.with_note(format!(
-            "the geometric analysis of the explanation stops at its limit of {steps} steps (time {}); the task's time bounds need more",
+            "the geometric analysis of the explanation stops at its limit of {steps} steps (time {}), before the cells the agent can occupy settle into a cycle: it gives no numbers",
             ctx.time(steps).map(|t| display(&t)).unwrap_or_else(|| "?".into())
         )),
         Reach::Broken { step: mu, cand } => broken(&ctx, ag, &all, mu, &cand, d),
