@@ -205,7 +205,11 @@ fn subset_diagnostic(
         } else {
             format!(
                 "{} of the {} conjuncts of the {tasks_word} of {whose} cannot hold together",
-                if k == 1 { "one".to_string() } else { k.to_string() },
+                if k == 1 {
+                    "one".to_string()
+                } else {
+                    k.to_string()
+                },
                 all.len(),
             )
         },
