@@ -207,6 +207,18 @@ fn check_umax_thresholds(path: &str) {
     let head = diags.iter().find(|d| d.code == "E0608").expect("E0608");
     let subs: Vec<&Diagnostic> = diags.iter().filter(|d| d.code == "E0540").collect();
     assert!(!subs.is_empty(), "{path}: no E0540 in {diags:?}");
+    let mut thresholds = Vec::new();
+    for sub in &subs {
+        let help = sub.help.as_deref().expect("help");
+        thresholds.push(number_after(help, "u_max must be at least "));
+    }
+    // The headline's "at least X to enable one of them, and at least Y to enable all" are the
+    // smallest and largest of the thresholds checked below.
+    let least = thresholds.iter().cloned().fold(f64::INFINITY, f64::min);
+    let most = thresholds.iter().cloned().fold(0.0, f64::max);
+    let head_help = head.help.as_deref().expect("headline help");
+    assert_eq!(number_after(head_help, "u_max must be at least "), least);
+    assert_eq!(number_after(head_help, "and at least "), most);
     for sub in subs {
         let help = sub.help.as_deref().expect("help");
         let x = number_after(help, "u_max must be at least ");
