@@ -204,44 +204,45 @@ fn rocp_feasible(src: &str, agent: &str, cell: Hex, dir: Dir, context: &[Hex]) -
 
 fn check_umax_thresholds(path: &str) {
     let (src, diags) = diagnostics(path);
+    let m = model_of(&src);
     let head = diags.iter().find(|d| d.code == "E0608").expect("E0608");
+    // Every E0540 gives the threshold of its transition in its help, and the headline's note
+    // about that transition gives the same number.
     let subs: Vec<&Diagnostic> = diags.iter().filter(|d| d.code == "E0540").collect();
     assert!(!subs.is_empty(), "{path}: no E0540 in {diags:?}");
+    // "needed and blocked: `a1` from (0, 5) to (1, 5) (NE), with `a2` at (-4, -2), ...:
+    //  input bound: u_max = 20 is too small, at least 31.87 is needed"
+    let notes: Vec<&String> = head
+        .notes
+        .iter()
+        .filter(|n| n.starts_with("needed and blocked"))
+        .collect();
+    assert!(!notes.is_empty());
     let mut thresholds = Vec::new();
-    for sub in &subs {
-        let help = sub.help.as_deref().expect("help");
-        thresholds.push(number_after(help, "u_max must be at least "));
-    }
-    // The headline's "at least X to enable one of them, and at least Y to enable all" are the
-    // smallest and largest of the thresholds checked below.
-    let least = thresholds.iter().cloned().fold(f64::INFINITY, f64::min);
-    let most = thresholds.iter().cloned().fold(0.0, f64::max);
-    let head_help = head.help.as_deref().expect("headline help");
-    assert_eq!(number_after(head_help, "u_max must be at least "), least);
-    assert_eq!(number_after(head_help, "and at least "), most);
-    for sub in subs {
-        let help = sub.help.as_deref().expect("help");
-        let x = number_after(help, "u_max must be at least ");
-        // "agent `a1` cannot move from (0, 5) to (1, 5) (NE) in T = 3: ..."
-        let agent = sub.message.split('`').nth(1).expect("agent name");
-        let ps = pairs(&sub.message);
+    for note in &notes {
+        let x = number_after(note, "is too small, at least ");
+        thresholds.push(x);
+        let agent = note.split('`').nth(1).expect("agent name");
+        let ps = pairs(note);
         let (from, to) = (hex(ps[0]), hex(ps[1]));
+        if let Some(sub) = subs.iter().find(|d| {
+            d.message
+                .contains(&format!("`{agent}` cannot move from {from} to {to}"))
+        }) {
+            let help = sub.help.as_deref().expect("help");
+            assert_eq!(number_after(help, "u_max must be at least "), x);
+        }
         let dir = Dir::ALL
             .into_iter()
             .find(|d| from.step(*d) == to)
             .expect("adjacent");
-        // The context of this transition, from the headline's note about it.
-        let note = head
-            .notes
+        let context: Vec<Hex> = ps.iter().skip(2).copied().map(hex).collect();
+        let g = m
+            .agents
             .iter()
-            .find(|n| {
-                n.starts_with("needed and blocked")
-                    && n.contains(&format!("`{agent}` from {from} to {to}"))
-            })
-            .expect("note of the transition");
-        let before_reason = note.split(": ").nth(1).expect("transition text");
-        let context: Vec<Hex> = pairs(before_reason).into_iter().skip(2).map(hex).collect();
-        let umax_span = sub.primary.as_ref().expect("primary at umax").span;
+            .position(|a| a.name == agent)
+            .expect("agent");
+        let umax_span = m.agents[g].umax_span;
         let at = |u: f64| {
             edit(
                 &src,
@@ -258,6 +259,13 @@ fn check_umax_thresholds(path: &str) {
             "{path}: {from} -> {to} feasible at {below}, below the claimed {x}"
         );
     }
+    // The headline's "at least X to enable one of them, and at least Y to enable all" are the
+    // smallest and largest of the thresholds checked above.
+    let least = thresholds.iter().cloned().fold(f64::INFINITY, f64::min);
+    let most = thresholds.iter().cloned().fold(0.0, f64::max);
+    let head_help = head.help.as_deref().expect("headline help");
+    assert_eq!(number_after(head_help, "u_max must be at least "), least);
+    assert_eq!(number_after(head_help, "and at least "), most);
 }
 
 #[test]
@@ -313,4 +321,64 @@ fn a_coupling_conflict_has_each_task_feasible_alone_and_the_geometrys_distance()
     let mu = number_after(conflict, "conflict at step ");
     let t = number_after(conflict, "(t = ");
     assert_eq!(t, mu * mitlc::rational::to_f64(&m.timing.step));
+}
+
+#[test]
+fn the_paper_with_lipschitz_robustness_reports_lemma_2s_tightening() {
+    let path = "tests/synth/E0608_paper_lipschitz.mitlsys";
+    let (src, diags) = diagnostics(path);
+    let m = model_of(&src);
+    let head = diags.iter().find(|d| d.code == "E0608").expect("E0608");
+    assert!(
+        diags.iter().any(|d| d.code == "E0544"),
+        "no E0544 in {diags:?}"
+    );
+    let notes: Vec<&String> = head
+        .notes
+        .iter()
+        .filter(|n| n.starts_with("needed and blocked"))
+        .collect();
+    assert!(!notes.is_empty());
+    for note in notes {
+        // "needed and blocked: `a1` from (0, 5) to (1, 4) (SE), with `a2` at (-4, -2), `a3` at
+        //  (5, -6): robust tightening ρ(0.125) = 2.35 exceeds the corridor's inscribed radius 0.5"
+        let agent = note.split('`').nth(1).expect("agent");
+        let g = m
+            .agents
+            .iter()
+            .position(|a| a.name == agent)
+            .expect("agent");
+        let ps = pairs(note);
+        let (from, to) = (hex(ps[0]), hex(ps[1]));
+        let dir = Dir::ALL
+            .into_iter()
+            .find(|d| from.step(*d) == to)
+            .expect("adjacent");
+        let context: Vec<Hex> = ps.iter().skip(2).copied().map(hex).collect();
+        let y = number_after(note, "ρ(");
+        let claimed = number_after(note, ") = ");
+        let radius = number_after(note, "inscribed radius ");
+        // The strip corridor is one hexagon side wide: its inscribed radius is R/2.
+        assert_eq!(radius, m.grid.side() / 2.0);
+        assert!(claimed > radius);
+        // Lemma 2, written out: ρ(y) = min{ρ̃(e^{Ly} − 1), 2‖e0‖ + 2y(M + u_max)},
+        // ρ̃ = 2√3·R·L̄·N_i / L, with the bounds over the transition's local domains.
+        let ag = &m.agents[g];
+        let f = mitlc::dynamics::Compiled::try_new(&ag.dynamics.coupling, ag.neighbours.len())
+            .expect("compiles");
+        let (xd, nd) = mitlc::dynamics::local_domains(&m.grid, from, dir, &context);
+        let b = mitlc::dynamics::bounds(&f, xd, &nd).expect("bounds");
+        let (c0, c1) = (m.grid.center(from), m.grid.center(to));
+        let e0 = (c0[0] - c1[0]).hypot(c0[1] - c1[1]);
+        let n = ag.neighbours.len() as f64;
+        let rho_tilde = 2.0 * 3f64.sqrt() * m.grid.side() * b.lbar * n / b.l;
+        let lemma = (rho_tilde * (b.l * y).exp_m1()).min(2.0 * e0 + 2.0 * y * (b.m + ag.umax));
+        assert!(
+            (claimed - lemma).abs() <= 5e-3 * lemma,
+            "{from} -> {to}: claimed ρ({y}) = {claimed}, Lemma 2 gives {lemma}"
+        );
+        // The sample period of the claim is the spec's h.
+        let h = mitlc::rational::to_f64(&m.timing.step) / f64::from(m.timing.samples_per_step);
+        assert_eq!(y, h);
+    }
 }

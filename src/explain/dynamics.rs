@@ -257,6 +257,8 @@ pub fn explain(
             ));
             let oracle = RocpOracle::new(model, &ex.compiled);
             let mut input_needed: Vec<f64> = Vec::new();
+            type Sig = (&'static str, String, Vec<String>, Option<String>);
+            let mut same: Vec<(Sig, usize, usize)> = Vec::new();
             let mut all_input = true;
             for (i, (k, r)) in cut.iter().enumerate() {
                 let inf = if i < MAX_DETAILED {
@@ -280,8 +282,32 @@ pub fn explain(
                 }
                 if let Some((p, inf)) = inf {
                     let mut sub = crate::rocp::report::explain_infeasible(model, k.agent, &p, &inf);
-                    sub.message = format!("{} (needed)", sub.message);
-                    out.push(sub);
+                    // One diagnostic per distinct constraint and numbers: the same binding of
+                    // another needed transition is counted on the first one.
+                    let what = sub
+                        .message
+                        .split(": ")
+                        .skip(1)
+                        .collect::<Vec<_>>()
+                        .join(": ");
+                    let sig = (sub.code, what, sub.notes.clone(), sub.help.clone());
+                    match same.iter_mut().find(|(s, _, _)| *s == sig) {
+                        Some((_, _, n)) => *n += 1,
+                        None => {
+                            sub.message = format!("{} (needed)", sub.message);
+                            same.push((sig, out.len(), 0));
+                            out.push(sub);
+                        }
+                    }
+                }
+            }
+            for (_, at, n) in &same {
+                if *n > 0 {
+                    if let Some(x) = out.get_mut(*at) {
+                        x.notes.push(format!(
+                            "the same constraint, with the same numbers, blocks {n} more of the needed transitions (listed in the E0608 notes)"
+                        ));
+                    }
                 }
             }
             if cut.len() > MAX_DETAILED {
