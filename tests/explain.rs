@@ -382,3 +382,39 @@ fn the_paper_with_lipschitz_robustness_reports_lemma_2s_tightening() {
         assert_eq!(y, h);
     }
 }
+
+/// Whether `mitlc check`'s task check reports the spec's task unsatisfiable in itself.
+fn empty_automaton(src: &str) -> bool {
+    let m = model_of(src);
+    mitlc::check::check_tasks(&m)
+        .iter()
+        .any(|d| d.code == "E0410")
+}
+
+#[test]
+fn a_minimal_unsatisfiable_subset_of_an_empty_task_is_minimal() {
+    let path = "tests/synth/E0410_task_unsatisfiable_in_itself.mitlsys";
+    let src = source(path);
+    let m = model_of(&src);
+    let found = mitlc::check::check_tasks(&m);
+    assert!(found.iter().any(|d| d.code == "E0410"));
+    let subsets = mitlc::explain::unsatisfiable_tasks(&m, &found);
+    let mis = subsets.iter().find(|d| d.code == "E0610").expect("E0610");
+    let spans = subset_spans(mis);
+    assert_eq!(spans.len(), 2, "{mis:?}");
+    assert!(empty_automaton(&with_conjuncts(&src, &m, &spans)));
+    for i in 0..spans.len() {
+        let mut rest = spans.clone();
+        rest.remove(i);
+        let variant = with_conjuncts(&src, &m, &rest);
+        assert!(
+            !empty_automaton(&variant),
+            "still empty without conjunct {i}"
+        );
+        // Satisfiable, and here even realizable: a validated plan.
+        assert!(
+            matches!(run(&variant), Run::Plan),
+            "no plan without conjunct {i}"
+        );
+    }
+}

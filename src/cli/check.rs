@@ -52,11 +52,15 @@ pub fn run(args: &Args) -> i32 {
         let mut out = check::check(&src);
         if let Some(m) = &out.model {
             let tasks = check::check_tasks(m);
+            // A minimal unsatisfiable subset of a conjunction reported empty (E0610), after
+            // the diagnostics sorted below.
+            let subsets = mitlc::explain::unsatisfiable_tasks(m, &tasks);
             if diag::has_errors(&tasks) {
                 out.model = None;
             }
             out.diagnostics.extend(tasks);
             diag::sort(&mut out.diagnostics);
+            out.diagnostics.extend(subsets);
         }
         let summary = out.model.as_ref().map(Summary::of);
         if diag::has_errors(&out.diagnostics) {

@@ -59,6 +59,10 @@ pub fn run(args: &Args) -> i32 {
         // A task no timed word satisfies is explained before any ROCP is solved.
         out.diagnostics.extend(check::check_tasks(m));
         diag::sort(&mut out.diagnostics);
+        // Class 1 with class 5: a minimal unsatisfiable subset of a conjunction, after the
+        // E0410 it explains.
+        let subsets = mitlc::explain::unsatisfiable_tasks(m, &out.diagnostics);
+        out.diagnostics.extend(subsets);
     }
     let invalid = out.model.is_none() || diag::has_errors(&out.diagnostics);
     if args.format == Format::Json && invalid {

@@ -48,6 +48,8 @@ pub struct Explainer<'m> {
 /// How a subset of conjuncts is tested.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Level {
+    /// The formula alone: its automaton is empty (no timed word satisfies it).
+    Itself,
     /// The agent's product with every move between adjacent cells allowed.
     Geometry,
     /// The ROCP abstraction (transitions decided by the ROCP, in context).
@@ -57,6 +59,7 @@ pub enum Level {
 impl Level {
     pub fn text(self) -> &'static str {
         match self {
+            Level::Itself => "in itself (no timed word satisfies it)",
             Level::Geometry => "on the geometry alone",
             Level::Rocp => "in the abstraction the ROCP decides",
         }
@@ -155,7 +158,7 @@ impl<'m> Explainer<'m> {
         let result = conjuncts::minimal_infeasible_subset(all.len(), |s| {
             let tasks = conjuncts::tasks(model, all, s);
             match level {
-                Level::Geometry => {
+                Level::Itself | Level::Geometry => {
                     let g = all[0].agent;
                     match tasks.get(g).and_then(|t| t.as_ref()) {
                         None => Ok(false),
@@ -251,6 +254,70 @@ fn subset_diagnostic(
     } else {
         "relax or drop one of these conjuncts"
     })
+}
+
+/// Class 1 with class 5: for each task reported unsatisfiable in itself (E0410, its automaton
+/// is empty) that is a conjunction, a minimal subset of its conjuncts that is already
+/// unsatisfiable (E0610), found by deletion with the same emptiness check.
+pub fn unsatisfiable_tasks(model: &Model, diagnostics: &[Diagnostic]) -> Vec<Diagnostic> {
+    let limits = crate::mitl::TbaLimits {
+        max_locations: model.limits.max_tba_locations.value,
+        max_formula_size: model.limits.max_formula_size.value,
+    };
+    let mut out = Vec::new();
+    for (g, ag) in model.agents.iter().enumerate() {
+        let Some(t) = &ag.task else { continue };
+        let reported = diagnostics.iter().any(|d| {
+            d.code == "E0410" && d.primary.as_ref().map(|l| l.span) == Some(t.formula.span)
+        });
+        if !reported {
+            continue;
+        }
+        let all = conjuncts::of_agents(model, &[g]);
+        if all.len() < 2 {
+            continue;
+        }
+        let props: Vec<String> = ag.props.iter().map(|p| p.name.clone()).collect();
+        let mut tests = 0u32;
+        let result = conjuncts::minimal_infeasible_subset(all.len(), |s| {
+            tests += 1;
+            if tests > MAX_TESTS {
+                return Err(Stopped(format!(
+                    "the explanation's budget of {MAX_TESTS} feasibility tests"
+                )));
+            }
+            let tasks = conjuncts::tasks(model, &all, s);
+            match tasks.get(g).and_then(|x| x.as_ref()) {
+                None => Ok(false),
+                Some(f) => {
+                    let d = crate::mitl::check_task(f, &props, &model.timing.step, &limits);
+                    if d.iter().any(|x| x.code == "E0410") {
+                        Ok(true)
+                    } else if d
+                        .iter()
+                        .any(|x| x.code == "W0401" || x.severity == crate::diag::Severity::Error)
+                    {
+                        Err(Stopped(
+                            d.first().map(|x| x.message.clone()).unwrap_or_default(),
+                        ))
+                    } else {
+                        Ok(false)
+                    }
+                }
+            }
+        });
+        out.push(match result {
+            Ok(keep) => subset_diagnostic(model, &all, &keep, Level::Itself),
+            Err(Stopped(why)) => Diagnostic::error(
+                "E0610",
+                "no minimal unsatisfiable subset of the conjuncts was found",
+            )
+            .at(t.formula.span, "this task")
+            .with_note(format!("the deletion stopped at a limit: {why}"))
+            .with_note("this is not a claim about the conjuncts"),
+        });
+    }
+    out
 }
 
 /// The diagnostics that explain `outcome` (a `NoPlan` of `res`).
