@@ -66,3 +66,31 @@ fn every_infeasible_spec_is_explained() {
         insta::assert_snapshot!(snap);
     });
 }
+
+#[test]
+fn explanations_do_not_depend_on_the_thread_count() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/synth");
+    for name in [
+        "E0608_umax_too_small.mitlsys",
+        "E0608_paper_lipschitz.mitlsys",
+        "E0609_coupled_agents_pulled_apart.mitlsys",
+    ] {
+        let outs: Vec<Vec<u8>> = ["1", "2", "4"]
+            .iter()
+            .map(|t| {
+                let o = Command::new(env!("CARGO_BIN_EXE_mitlc"))
+                    .args(["synth", name, "--quiet"])
+                    .current_dir(&dir)
+                    .env("RAYON_NUM_THREADS", t)
+                    .output()
+                    .expect("run mitlc");
+                assert_eq!(o.status.code(), Some(1));
+                o.stderr
+            })
+            .collect();
+        assert!(
+            outs.windows(2).all(|w| w[0] == w[1]),
+            "{name}: the explanation differs between thread counts"
+        );
+    }
+}
