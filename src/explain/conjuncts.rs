@@ -65,6 +65,14 @@ pub fn tasks(model: &Model, all: &[Conjunct<'_>], chosen: &[usize]) -> Vec<Optio
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stopped(pub String);
 
+/// A deletion cut short: `keep` is still infeasible (a superset of a minimal infeasible
+/// subset), `why` names the limit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Partial {
+    pub keep: Vec<usize>,
+    pub why: String,
+}
+
 /// Deletion-based minimal infeasible subset of `0..n`, given that the whole set is infeasible.
 /// `infeasible(subset)` answers for a subset (`Err` when it cannot, e.g. at a limit).
 ///
@@ -74,16 +82,16 @@ pub struct Stopped(pub String);
 pub fn minimal_infeasible_subset(
     n: usize,
     mut infeasible: impl FnMut(&[usize]) -> Result<bool, Stopped>,
-) -> Result<Vec<usize>, Stopped> {
+) -> Result<Vec<usize>, Partial> {
     let mut keep: Vec<usize> = (0..n).collect();
     let mut i = 0;
     while i < keep.len() {
         let mut rest = keep.clone();
         rest.remove(i);
-        if infeasible(&rest)? {
-            keep = rest;
-        } else {
-            i += 1;
+        match infeasible(&rest) {
+            Ok(true) => keep = rest,
+            Ok(false) => i += 1,
+            Err(Stopped(why)) => return Err(Partial { keep, why }),
         }
     }
     Ok(keep)
@@ -119,7 +127,26 @@ mod tests {
 
     #[test]
     fn a_stop_is_passed_on() {
+        // The first test stops: the whole (infeasible) set is what is known.
         let r = minimal_infeasible_subset(3, |_| Err(Stopped("limit".into())));
-        assert_eq!(r, Err(Stopped("limit".into())));
+        assert_eq!(
+            r,
+            Err(Partial {
+                keep: vec![0, 1, 2],
+                why: "limit".into()
+            })
+        );
+        // A stop after some progress keeps what was removed.
+        let mut calls = 0;
+        let r = minimal_infeasible_subset(4, |s| {
+            calls += 1;
+            if calls > 2 {
+                Err(Stopped("budget".into()))
+            } else {
+                Ok(!s.contains(&3) || s.len() > 2)
+            }
+        });
+        let Err(p) = r else { panic!("expected a stop") };
+        assert!(p.keep.len() < 4 && p.why == "budget");
     }
 }

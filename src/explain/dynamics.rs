@@ -94,7 +94,7 @@ pub fn needed_blocked(
     ex: &mut Explainer<'_>,
     agents: &[usize],
     tasks: &[Option<Formula>],
-) -> Result<Vec<(TransitionKey, TransitionResult)>, Stopped> {
+) -> Result<Cut, Stopped> {
     let model = ex.model;
     let mut blocked: Vec<(TransitionKey, TransitionResult)> = ex
         .decided
@@ -144,11 +144,28 @@ pub fn needed_blocked(
     if has_run(&all, ex)? {
         // Not blocked by these transitions alone (cannot happen after synthesis ended without
         // a plan on the same tasks; possible for a variant).
-        return Ok(Vec::new());
+        return Ok(Cut {
+            transitions: Vec::new(),
+            stopped: None,
+        });
     }
-    let keep =
-        super::conjuncts::minimal_infeasible_subset(blocked.len(), |s| Ok(!has_run(s, ex)?))?;
-    Ok(keep.into_iter().map(|i| blocked[i].clone()).collect())
+    let (keep, stopped) = match super::conjuncts::minimal_infeasible_subset(blocked.len(), |s| {
+        Ok(!has_run(s, ex)?)
+    }) {
+        Ok(k) => (k, None),
+        Err(p) => (p.keep, Some(p.why)),
+    };
+    Ok(Cut {
+        transitions: keep.into_iter().map(|i| blocked[i].clone()).collect(),
+        stopped,
+    })
+}
+
+/// Blocked transitions that together leave no run: minimal unless the deletion `stopped` at a
+/// limit (then still a set that leaves no run).
+pub struct Cut {
+    pub transitions: Vec<(TransitionKey, TransitionResult)>,
+    pub stopped: Option<String>,
 }
 
 /// Class 3: the dynamics block every run of `tasks` in the component `agents`. The headline
@@ -224,10 +241,13 @@ pub fn explain(
                 "the needed transitions were not isolated: the deletion stopped at {why}"
             ));
         }
-        Ok(cut) if cut.is_empty() => {
+        Ok(cut) if cut.transitions.is_empty() => {
             d = d.with_note("no set of blocked transitions explains it (this is a bug of ours; please report the spec)");
         }
-        Ok(cut) => {
+        Ok(Cut {
+            transitions: cut,
+            stopped,
+        }) => {
             let owners: std::collections::BTreeSet<usize> =
                 cut.iter().map(|(k, _)| k.agent).collect();
             if whatever {
@@ -250,11 +270,17 @@ pub fn explain(
                 .map(|&g| format!("`{}`", name(g)))
                 .collect::<Vec<_>>()
                 .join(", ");
-            d = d.with_note(format!(
-                "{} of the {blocked_total} transitions the ROCP decided and blocked {} needed, all of {owners}: every run uses one of them (a minimal set, by deletion: enabling any one of them gives the search a run)",
-                cut.len(),
-                if cut.len() == 1 { "is" } else { "are" }
-            ));
+            d = d.with_note(match &stopped {
+                None => format!(
+                    "{} of the {blocked_total} transitions the ROCP decided and blocked {} needed, all of {owners}: every run uses one of them (a minimal set, by deletion: enabling any one of them gives the search a run)",
+                    cut.len(),
+                    if cut.len() == 1 { "is" } else { "are" }
+                ),
+                Some(why) => format!(
+                    "every run uses one of these {} of the {blocked_total} transitions the ROCP decided and blocked, all of {owners} (the set was not shown minimal: the deletion stopped at {why})",
+                    cut.len()
+                ),
+            });
             let oracle = RocpOracle::new(model, &ex.compiled);
             let mut input_needed: Vec<f64> = Vec::new();
             type Sig = (&'static str, String, Vec<String>, Option<String>);

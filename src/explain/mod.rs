@@ -169,26 +169,20 @@ impl<'m> Explainer<'m> {
             }
         });
         Some(match result {
-            Ok(keep) => subset_diagnostic(model, all, &keep, level),
-            Err(Stopped(why)) => {
-                let first = &all[0];
-                Diagnostic::error(
-                    "E0610",
-                    "no minimal infeasible subset of the conjuncts was found",
-                )
-                .at(first.formula.span, "the conjuncts start here")
-                .with_note(format!("the deletion stopped at a limit: {why}"))
-                .with_note("this is not a claim about the conjuncts")
-            }
+            Ok(keep) => subset_diagnostic(model, all, &keep, level, None),
+            Err(p) => subset_diagnostic(model, all, &p.keep, level, Some(&p.why)),
         })
     }
 }
 
+/// The E0610 diagnostic of the subset `keep` of `all`; `stopped` when the deletion stopped at
+/// a limit (the subset is then infeasible but not shown minimal).
 fn subset_diagnostic(
     model: &Model,
     all: &[Conjunct<'_>],
     keep: &[usize],
     level: Level,
+    stopped: Option<&str>,
 ) -> Diagnostic {
     let name = |g: usize| model.agents.get(g).map(|a| a.name.as_str()).unwrap_or("?");
     let agents: std::collections::BTreeSet<usize> = keep.iter().map(|&i| all[i].agent).collect();
@@ -201,7 +195,7 @@ fn subset_diagnostic(
     let tasks_word = if agents.len() > 1 { "tasks" } else { "task" };
     let mut d = Diagnostic::error(
         "E0610",
-        if k == all.len() {
+        if k == all.len() && stopped.is_none() {
             format!(
                 "the {k} conjuncts of the {tasks_word} of {whose} cannot hold together, and each one is needed for the conflict"
             )
@@ -230,15 +224,21 @@ fn subset_diagnostic(
             d.with_label(c.formula.span, label)
         };
     }
-    d = d.with_note(format!(
-        "a minimal infeasible subset {}, found by deletion: {}",
-        level.text(),
-        if k == 1 {
-            "this conjunct alone is infeasible".to_string()
-        } else {
-            "dropping any one of them makes the rest feasible".to_string()
-        }
-    ));
+    d = d.with_note(match stopped {
+        None => format!(
+            "a minimal infeasible subset {}, found by deletion: {}",
+            level.text(),
+            if k == 1 {
+                "this conjunct alone is infeasible".to_string()
+            } else {
+                "dropping any one of them makes the rest feasible".to_string()
+            }
+        ),
+        Some(why) => format!(
+            "an infeasible subset {}, not shown minimal: the deletion stopped at {why}",
+            level.text()
+        ),
+    });
     let others: Vec<String> = (0..all.len())
         .filter(|i| !keep.contains(i))
         .map(|i| format!("`{}`", all[i].formula))
@@ -307,14 +307,8 @@ pub fn unsatisfiable_tasks(model: &Model, diagnostics: &[Diagnostic]) -> Vec<Dia
             }
         });
         out.push(match result {
-            Ok(keep) => subset_diagnostic(model, &all, &keep, Level::Itself),
-            Err(Stopped(why)) => Diagnostic::error(
-                "E0610",
-                "no minimal unsatisfiable subset of the conjuncts was found",
-            )
-            .at(t.formula.span, "this task")
-            .with_note(format!("the deletion stopped at a limit: {why}"))
-            .with_note("this is not a claim about the conjuncts"),
+            Ok(keep) => subset_diagnostic(model, &all, &keep, Level::Itself, None),
+            Err(p) => subset_diagnostic(model, &all, &p.keep, Level::Itself, Some(&p.why)),
         });
     }
     out
