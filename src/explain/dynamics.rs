@@ -16,7 +16,7 @@ use crate::mitl::formula::Formula;
 use crate::model::Model;
 use crate::rocp::report::sig_up;
 use crate::rocp::Binding;
-use crate::search::{SearchLimits, SearchOutcome};
+use crate::search::SearchOutcome;
 use crate::synth::{self, OptimisticOracle, RocpOracle};
 
 /// The most blocked transitions explained one by one (the rest are counted).
@@ -121,9 +121,9 @@ pub fn needed_blocked(
     let refs: Vec<Option<&Formula>> = tasks.iter().map(|t| t.as_ref()).collect();
     let tbas = synth::lower_tasks(model, &refs).map_err(|d| Stopped(d.message))?;
     let optimistic = OptimisticOracle { model };
-    let limits = SearchLimits::from_model(model);
     let has_run = |set: &[usize], ex: &mut Explainer<'_>| -> Result<bool, Stopped> {
         ex.spend()?;
+        let limits = ex.limits();
         let mut abs = Abstraction::new(&optimistic, &model.grid);
         for &i in set {
             let (k, r) = &blocked[i];

@@ -43,6 +43,9 @@ pub struct Explainer<'m> {
     pub decided: BTreeMap<TransitionKey, TransitionResult>,
     pub invalidated: Vec<Invalidated>,
     pub tests: u32,
+    /// The explanation's own wall-clock budget: the spec's `max_seconds`, counted from the
+    /// start of the explanation.
+    pub started: std::time::Instant,
 }
 
 /// How a subset of conjuncts is tested.
@@ -84,10 +87,24 @@ impl<'m> Explainer<'m> {
             decided: res.decided.clone(),
             invalidated,
             tests: 0,
+            started: std::time::Instant::now(),
         })
     }
 
+    /// The search limits of one test: the spec's state limit, and what is left of the time.
+    fn limits(&self) -> SearchLimits {
+        let mut l = SearchLimits::from_model(self.model);
+        l.max_seconds -= self.started.elapsed().as_secs_f64();
+        l
+    }
+
     fn spend(&mut self) -> Result<(), Stopped> {
+        let secs = self.model.limits.max_seconds.value;
+        if self.started.elapsed().as_secs_f64() >= secs {
+            return Err(Stopped(format!(
+                "the time limit of {secs} s (`max_seconds`, which bounds the explanation as well)"
+            )));
+        }
         if self.tests >= MAX_TESTS {
             return Err(Stopped(format!(
                 "the explanation's budget of {MAX_TESTS} feasibility tests"
@@ -102,13 +119,14 @@ impl<'m> Explainer<'m> {
     pub fn feasible(&mut self, tasks: &[Option<Formula>]) -> Result<Feasibility, Stopped> {
         self.spend()?;
         let refs: Vec<Option<&Formula>> = tasks.iter().map(|t| t.as_ref()).collect();
+        let limits = self.limits();
         let r = synth::feasible(
             self.model,
             &self.compiled,
             &refs,
             &mut self.decided,
             &self.invalidated,
-            &SearchLimits::from_model(self.model),
+            &limits,
         );
         match r {
             Feasibility::Unknown(d) => Err(Stopped(d.message)),
@@ -127,12 +145,7 @@ impl<'m> Explainer<'m> {
         let tbas = synth::lower_tasks(self.model, &tasks).map_err(|d| Stopped(d.message))?;
         let optimistic = OptimisticOracle { model: self.model };
         let mut abs = Abstraction::new(&optimistic, &self.model.grid);
-        match synth::search_with(
-            self.model,
-            &tbas,
-            &mut abs,
-            &SearchLimits::from_model(self.model),
-        ) {
+        match synth::search_with(self.model, &tbas, &mut abs, &self.limits()) {
             Err(d) => Err(Stopped(d.message)),
             Ok(SearchOutcome::NoPlan {
                 reason:
