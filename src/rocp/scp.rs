@@ -694,6 +694,10 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
             let grown = (10.0 * cand_nu).clamp(lambda, lambda_max);
             if (stationary || settled) && slack > tol_slack && lambda < lambda_max {
                 lambda = (10.0 * lambda).max(grown).min(lambda_max);
+                // Five decades from λ_max / 10⁵ may land an ulp below λ_max: that is λ_max.
+                if lambda >= (1.0 - 1e-9) * lambda_max {
+                    lambda = lambda_max;
+                }
                 socp.set_lambda(lambda);
                 merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
                 stalled.clear();
@@ -721,15 +725,108 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
             tau = 0.5 * tau.min(normalized);
         }
         if tau < 1e-9 {
-            return Core::Failure {
-                status: "ScpTrustRegionCollapsed".into(),
-                iterations,
-            };
+            return stall(
+                &Stall {
+                    p,
+                    model: &model,
+                    lay: &lay,
+                    lins: &lins,
+                    us: &us,
+                    xs: &xs,
+                    defect,
+                    full: (du_full, 2.0 * sc),
+                    lambda_max,
+                    tol_slack,
+                    iterations,
+                },
+                &mut socp,
+                "ScpTrustRegionCollapsed",
+            );
         }
     }
-    Core::Failure {
-        status: "ScpMaxIterations".into(),
+    stall(
+        &Stall {
+            p,
+            model: &model,
+            lay: &lay,
+            lins: &lins,
+            us: &us,
+            xs: &xs,
+            defect,
+            full: (du_full, 2.0 * sc),
+            lambda_max,
+            tol_slack,
+            iterations,
+        },
+        &mut socp,
+        "ScpMaxIterations",
+    )
+}
+
+/// The state of an SCP that stopped without a verdict (trust region collapsed or budget spent).
+struct Stall<'a> {
+    p: &'a Problem,
+    model: &'a Discrete<'a>,
+    lay: &'a Layout,
+    /// The linearization at the current (last accepted) iterate `us`, `xs`.
+    lins: &'a [Lin],
+    us: &'a [[f64; 2]],
+    xs: &'a [[f64; 2]],
+    /// Nonlinear ℓ1 defect (plus midpoint violation) of the current iterate: its slack.
+    defect: f64,
+    /// The full trust region (Δ_u, Δ_x) at τ = 1.
+    full: (f64, f64),
+    lambda_max: f64,
+    tol_slack: f64,
+    iterations: u32,
+}
+
+/// Relative slack decrease below which the linearization at a stalled iterate counts as
+/// stationary for the slack.
+const STALL_REL: f64 = 1e-3;
+
+/// The verdict on a stalled SCP. A stall is not a statement about feasibility, except when
+/// the current iterate is a stationary point of the slack: one more SOCP at the current
+/// linearization, with the full trust region (τ = 1) and λ = λ_max, cannot reduce the slack
+/// (its optimal slack is at least (1 − 10⁻³) times the current one) and that slack is clearly
+/// nonzero (> 100 × the feasibility tolerance). That is "converged with nonzero slack" — the
+/// local statement SCP makes about infeasibility (`docs/rocp.md`) — and is reported as
+/// [`Evidence::Slack`]; a stall anywhere else stays the solver failure `status`.
+fn stall(s: &Stall, socp: &mut Socp, status: &str) -> Core {
+    // A failure reports the SCP's own count (the probe is not an SCP step); a verdict counts
+    // the probe, which is part of its evidence.
+    let failure = || Core::Failure {
+        status: status.into(),
+        iterations: s.iterations,
+    };
+    if !(s.defect.is_finite() && s.defect > 100.0 * s.tol_slack) {
+        return failure();
+    }
+    socp.set_lambda(s.lambda_max);
+    let iterations = s.iterations.saturating_add(1);
+    match subproblem(
+        s.p,
+        s.model,
+        s.lay,
+        socp,
+        s.lins,
+        s.us,
+        s.xs,
+        s.full,
+        s.lambda_max,
         iterations,
+    ) {
+        Sub::Ok(c) if c.slack > 100.0 * s.tol_slack && c.slack >= (1.0 - STALL_REL) * s.defect => {
+            Core::Infeasible {
+                last_u: s.us.to_vec(),
+                evidence: Evidence::Slack,
+                slack: c.slack,
+                iterations,
+            }
+        }
+        // clarabel proved the linearized constraint sets disjoint: sound as always.
+        Sub::Stop(core @ Core::Infeasible { .. }) => core,
+        _ => failure(),
     }
 }
 
