@@ -18,6 +18,7 @@ use crate::rocp::report::sig_up;
 use crate::rocp::Binding;
 use crate::search::SearchOutcome;
 use crate::synth::{self, OptimisticOracle, RocpOracle};
+use rayon::prelude::*;
 
 /// The most blocked transitions explained one by one (the rest are counted).
 const MAX_DETAILED: usize = 6;
@@ -286,9 +287,19 @@ pub fn explain(
             type Sig = (&'static str, String, Vec<String>, Option<String>);
             let mut same: Vec<(Sig, usize, usize)> = Vec::new();
             let mut all_input = true;
+            // The binding constraints (each a diagnosis of its ROCP: relaxations and a
+            // bisection), in parallel, in the cut's order.
+            let mut diagnosed: Vec<Option<(crate::rocp::Problem, crate::rocp::Infeasibility)>> =
+                cut.iter()
+                    .take(MAX_DETAILED)
+                    .collect::<Vec<_>>()
+                    .par_iter()
+                    .map(|(k, _)| oracle.infeasibility(k))
+                    .collect();
+            diagnosed.reverse();
             for (i, (k, r)) in cut.iter().enumerate() {
                 let inf = if i < MAX_DETAILED {
-                    oracle.infeasibility(k)
+                    diagnosed.pop().flatten()
                 } else {
                     None
                 };
