@@ -35,6 +35,7 @@ fn tasks_of(model: &Model, agents: &[usize], only: Option<usize>) -> Vec<Option<
 /// Explains a component whose joint product (in the ROCP abstraction) has no accepting run.
 pub fn explain(ex: &mut Explainer<'_>, agents: &[usize], base: Diagnostic) -> Vec<Diagnostic> {
     let model = ex.model;
+    ex.component = agents.to_vec();
     let explored = base.notes.last().cloned();
     let tasked: Vec<usize> = agents
         .iter()

@@ -130,10 +130,10 @@ pub fn needed_blocked(
             let (k, r) = &blocked[i];
             abs.record(k, r.clone());
         }
-        match synth::search_with(model, &tbas, &mut abs, &limits) {
+        match synth::search_with(model, &tbas, &mut abs, &limits, Some(agents)) {
             Err(d) => Err(Stopped(d.message)),
             Ok(SearchOutcome::Plan(_)) => Ok(true),
-            Ok(SearchOutcome::NoPlan { .. }) => Ok(false),
+            Ok(SearchOutcome::NoPlan { reason, .. }) => ex.about_component(reason).map(|_| false),
             Ok(o) => Err(Stopped(
                 o.diagnostic(model)
                     .map(|d| d.message)

@@ -43,6 +43,9 @@ pub struct Explainer<'m> {
     pub decided: BTreeMap<TransitionKey, TransitionResult>,
     pub invalidated: Vec<Invalidated>,
     pub tests: u32,
+    /// The agents the explanation is about (the component that has no run). A variant that
+    /// fails in another component says nothing about this one and stops the test.
+    pub component: Vec<usize>,
     /// The explanation's own wall-clock budget: the spec's `max_seconds`, counted from the
     /// start of the explanation.
     pub started: std::time::Instant,
@@ -87,6 +90,7 @@ impl<'m> Explainer<'m> {
             decided: res.decided.clone(),
             invalidated,
             tests: 0,
+            component: Vec::new(),
             started: std::time::Instant::now(),
         })
     }
@@ -127,11 +131,37 @@ impl<'m> Explainer<'m> {
             &mut self.decided,
             &self.invalidated,
             &limits,
+            (!self.component.is_empty()).then_some(self.component.as_slice()),
         );
         match r {
             Feasibility::Unknown(d) => Err(Stopped(d.message)),
+            Feasibility::NoPlan(reason) => self.about_component(reason),
             r => Ok(r),
         }
+    }
+
+    /// A `NoPlan` of a variant, if it concerns [`Explainer::component`]; a failure of another
+    /// component (searched after this one, so this one had a run) stops the test instead.
+    fn about_component(&self, reason: NoPlanReason) -> Result<Feasibility, Stopped> {
+        let ours = |g: &usize| self.component.is_empty() || self.component.contains(g);
+        let concerned: Vec<usize> = match &reason {
+            NoPlanReason::StartOutside { agent }
+            | NoPlanReason::NoInitialState { agent }
+            | NoPlanReason::GeometryAlone { agent } => vec![*agent],
+            NoPlanReason::Exhausted { agents, .. } => agents.clone(),
+        };
+        if concerned.iter().any(ours) {
+            return Ok(Feasibility::NoPlan(reason));
+        }
+        let names = concerned
+            .iter()
+            .filter_map(|&g| self.model.agents.get(g))
+            .map(|a| format!("`{}`", a.name))
+            .collect::<Vec<_>>()
+            .join(", ");
+        Err(Stopped(format!(
+            "a variant in which the agents of another component ({names}) have no run, which says nothing about this one"
+        )))
     }
 
     /// Whether agent `agent`'s task `task` has an accepting run with every move between
@@ -145,7 +175,7 @@ impl<'m> Explainer<'m> {
         let tbas = synth::lower_tasks(self.model, &tasks).map_err(|d| Stopped(d.message))?;
         let optimistic = OptimisticOracle { model: self.model };
         let mut abs = Abstraction::new(&optimistic, &self.model.grid);
-        match synth::search_with(self.model, &tbas, &mut abs, &self.limits()) {
+        match synth::search_with(self.model, &tbas, &mut abs, &self.limits(), Some(&[agent])) {
             Err(d) => Err(Stopped(d.message)),
             Ok(SearchOutcome::NoPlan {
                 reason:
@@ -344,6 +374,7 @@ pub fn no_plan(model: &Model, outcome: &SearchOutcome, res: &SynthResult) -> Vec
     match reason {
         NoPlanReason::StartOutside { .. } => vec![base],
         NoPlanReason::GeometryAlone { agent } | NoPlanReason::NoInitialState { agent } => {
+            ex.component = vec![*agent];
             let mut out = Vec::new();
             match model.agents.get(*agent).and_then(|a| a.task.as_ref()) {
                 Some(t) => {

@@ -261,6 +261,21 @@ pub fn search_erased<'m>(
     abs: &mut Abstraction<'_>,
     limits: &SearchLimits,
 ) -> Result<SearchOutcome, Diagnostic> {
+    search_components(model, automata, abs, limits, None)
+}
+
+/// [`search_erased`] restricted to the components of the neighbour graph that contain an
+/// agent of `only` (all components for `None`): the plan has runs for their agents alone.
+/// Components are independent (SEMANTICS §8), so this is the search of those components
+/// exactly; the explanations use it to test one component without the others.
+#[allow(clippy::result_large_err)]
+pub fn search_components<'m>(
+    model: &'m Model,
+    automata: Vec<Box<dyn AgentAutomaton + 'm>>,
+    abs: &mut Abstraction<'_>,
+    limits: &SearchLimits,
+    only: Option<&[usize]>,
+) -> Result<SearchOutcome, Diagnostic> {
     let n = model.agents.len();
     if automata.len() != n {
         return Err(Diagnostic::error(
@@ -292,7 +307,13 @@ pub fn search_erased<'m>(
         }
         letters.push(cell_letters(model, i, a.props()));
     }
-    let comps = components(model);
+    let comps: Vec<Vec<usize>> = components(model)
+        .into_iter()
+        .filter(|c| {
+            only.map(|o| c.iter().any(|g| o.contains(g)))
+                .unwrap_or(true)
+        })
+        .collect();
     for c in &comps {
         let sets: usize = c.iter().map(|&g| automata[g].acceptance_sets()).sum();
         if sets > 64 {
@@ -343,7 +364,9 @@ fn run(eng: &mut Engine<'_, '_>, comps: &[Vec<usize>]) -> Result<SearchOutcome, 
     let model = eng.model;
     let n = model.agents.len();
     // Cheapest test first: each agent alone on the geometry.
-    for g in 0..n {
+    let mut agents: Vec<usize> = comps.iter().flatten().copied().collect();
+    agents.sort_unstable();
+    for g in agents {
         if let Err(reason) = eng.build_relaxed(g)? {
             return Ok(SearchOutcome::NoPlan {
                 explored: eng.budget.explored,

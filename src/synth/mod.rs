@@ -212,7 +212,7 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &(dyn Fn(u64) + Sync)
                 explored: stats.product_states,
             })
         } else {
-            search_with(model, &tbas, &mut abs, &round_limits)
+            search_with(model, &tbas, &mut abs, &round_limits, None)
         };
         let found = match found {
             Ok(f) => f,
@@ -427,7 +427,8 @@ pub enum Feasibility {
 /// Searches the ROCP abstraction with the tasks `tasks` (one per agent, `None` for `true`)
 /// instead of the model's, by the same refinement loop as [`synth`] without validation: the
 /// transitions already decided are taken from `decided` (and new decisions added to it), those
-/// blocked by validation (`invalidated`) stay blocked. Used by the explanations of SEMANTICS
+/// blocked by validation (`invalidated`) stay blocked; only the components with an agent of
+/// `only` are searched (all for `None`). Used by the explanations of SEMANTICS
 /// §10 to test a task alone, a subset of conjuncts, or the tasks of one component.
 pub fn feasible(
     model: &Model,
@@ -436,6 +437,7 @@ pub fn feasible(
     decided: &mut BTreeMap<TransitionKey, TransitionResult>,
     invalidated: &[Invalidated],
     limits: &SearchLimits,
+    only: Option<&[usize]>,
 ) -> Feasibility {
     let tbas = match lower_tasks(model, tasks) {
         Ok(t) => t,
@@ -465,7 +467,7 @@ pub fn feasible(
                 explored: stats.product_states,
             })
         } else {
-            search_with(model, &tbas, &mut abs, &round)
+            search_with(model, &tbas, &mut abs, &round, only)
         };
         let plan = match found {
             Err(d) => return Feasibility::Unknown(Box::new(d)),
@@ -513,13 +515,15 @@ pub fn lower_tasks(
     Ok(tbas)
 }
 
-/// One search of the product of `tbas` (one per agent, `None` for `true`) over `abs`.
+/// One search of the product of `tbas` (one per agent, `None` for `true`) over `abs`, of
+/// every component, or of those with an agent of `only`.
 #[allow(clippy::result_large_err)]
 pub fn search_with(
     model: &Model,
     tbas: &[Option<Tba>],
     abs: &mut Abstraction<'_>,
     limits: &SearchLimits,
+    only: Option<&[usize]>,
 ) -> Result<SearchOutcome, Diagnostic> {
     let automata: Vec<Box<dyn AgentAutomaton + '_>> = tbas
         .iter()
@@ -530,5 +534,5 @@ pub fn search_with(
             }
         })
         .collect();
-    search::search_erased(model, automata, abs, limits)
+    search::search_components(model, automata, abs, limits, only)
 }
