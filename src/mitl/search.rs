@@ -28,7 +28,19 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
     /// Explores from `init`; `Err(n)` when more than `max_nodes` nodes are reachable.
     fn explore(
         init: Vec<(N, L)>,
+        succ: impl FnMut(&N, &mut Vec<(N, L)>),
+        max_nodes: usize,
+    ) -> Result<Self, usize> {
+        Self::explore_counted(init, succ, |_| true, max_nodes)
+    }
+
+    /// Like [`Graph::explore`], but only the nodes meeting `counted` count towards `max_nodes`;
+    /// the others are limited to as many again (so at most `2 × max_nodes` nodes in all).
+    /// `Err(n)`: `n` counted nodes were reached.
+    fn explore_counted(
+        init: Vec<(N, L)>,
         mut succ: impl FnMut(&N, &mut Vec<(N, L)>),
+        counted: impl Fn(&N) -> bool,
         max_nodes: usize,
     ) -> Result<Self, usize> {
         let mut g = Graph {
@@ -46,9 +58,11 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
             g.init.push((id, l));
         }
         let mut buf = Vec::new();
+        let mut ncounted = g.nodes.iter().filter(|n| counted(n)).count();
+        let mut nother = g.nodes.len() - ncounted;
         while let Some(id) = queue.pop_front() {
-            if g.nodes.len() > max_nodes {
-                return Err(g.nodes.len());
+            if ncounted > max_nodes || nother > max_nodes {
+                return Err(ncounted);
             }
             buf.clear();
             let n = g.nodes[id as usize].clone();
@@ -57,6 +71,11 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
             for (m, l) in buf.drain(..) {
                 let (mid, new) = g.intern(m);
                 if new {
+                    if counted(&g.nodes[mid as usize]) {
+                        ncounted += 1;
+                    } else {
+                        nother += 1;
+                    }
                     queue.push_back(mid);
                 }
                 out.push((mid, l));
@@ -138,6 +157,17 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
     /// The smallest node of the first (by smallest node) accepting component: one with a
     /// cycle whose nodes together meet every set of `full`.
     fn accepting_component(&self, acc: impl Fn(&N) -> u64, full: u64) -> Option<(u32, Vec<u32>)> {
+        self.accepting_component_at(acc, |_| true, full)
+    }
+
+    /// Like [`Graph::accepting_component`], the smallest node meeting `anchor` of the first
+    /// accepting component that has one.
+    fn accepting_component_at(
+        &self,
+        acc: impl Fn(&N) -> u64,
+        anchor: impl Fn(&N) -> bool,
+        full: u64,
+    ) -> Option<(u32, Vec<u32>)> {
         let (comp, ncomp) = self.sccs();
         let mut union = vec![0u64; ncomp as usize];
         let mut cyclic = vec![false; ncomp as usize];
@@ -145,7 +175,9 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
         for v in 0..self.nodes.len() {
             let c = comp[v] as usize;
             union[c] |= acc(&self.nodes[v]);
-            first[c] = first[c].min(v as u32);
+            if anchor(&self.nodes[v]) {
+                first[c] = first[c].min(v as u32);
+            }
             for (w, _) in &self.adj[v] {
                 if comp[*w as usize] as usize == c {
                     cyclic[c] = true;
@@ -153,7 +185,7 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
             }
         }
         let best = (0..ncomp as usize)
-            .filter(|&c| cyclic[c] && union[c] & full == full)
+            .filter(|&c| cyclic[c] && union[c] & full == full && first[c] != u32::MAX)
             .min_by_key(|&c| first[c])?;
         Some((
             first[best],
@@ -313,11 +345,54 @@ pub fn witness_with_step(
     witness_impl(tba, max_states, Some((t, exact)))
 }
 
+/// A node of the emptiness graph: an automaton state, either right after reading a position
+/// (`waiting == false`) or after some positive delay, before reading the next position.
+#[derive(Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+struct Node {
+    state: TbaState,
+    waiting: bool,
+}
+
+/// A step of the emptiness graph: `ticks` elapse, then (`Some(a)`) the letter `a` is read.
+type Step = (i128, Option<Letter>);
+
+/// `s` after one more tick (clocks saturated); `None` when the invariant of its location
+/// forbids it, or (`only_if_changed`) when every active clock is already saturated.
+fn tick(tba: &Tba, s: &TbaState, only_if_changed: bool) -> Option<TbaState> {
+    let core = &tba.cores[tba.locations[s.loc as usize].core as usize];
+    let mut v = s.clocks.clone();
+    let mut changed = false;
+    for &c in &core.active {
+        let x = &mut v[c as usize];
+        let y = x.saturating_add(1).min(tba.saturation);
+        changed |= y != *x;
+        *x = y;
+    }
+    if only_if_changed && !changed {
+        return None;
+    }
+    if core.invariant.iter().any(|&(c, h)| v[c as usize] > h) {
+        return None;
+    }
+    Some(TbaState {
+        loc: s.loc,
+        clocks: v,
+    })
+}
+
 fn witness_impl(
     tba: &Tba,
     max_states: usize,
     fixed: Option<(u32, i128)>,
 ) -> Result<Option<LassoWord>, usize> {
+    // Without a fixed step the delays are explored one tick at a time: a state after a
+    // position moves to a waiting state one tick later, a waiting state moves one tick on
+    // (while some active clock is not saturated and the invariant holds) or reads a letter.
+    // A delay of d ticks followed by a letter is a path of d tick steps and one read step, so
+    // the graph has the same runs as one with an edge per delay, with O(states × edges) work
+    // instead of O(states × delays × edges). Every cycle reads a letter (tick steps between
+    // waiting states strictly increase a clock), and only states after a position carry
+    // acceptance, so accepting components are those of the runs.
     let zero = TbaState {
         loc: 0,
         clocks: vec![0; tba.clocks.len()].into_boxed_slice(),
@@ -333,13 +408,20 @@ fn witness_impl(
         buf.sort();
         buf.dedup();
         for s in buf.drain(..) {
-            init.push((s, (0u32, a)));
+            init.push((
+                Node {
+                    state: s,
+                    waiting: false,
+                },
+                (0i128, Some(a)),
+            ));
         }
     }
     let mut letter_cache: HashMap<u32, Vec<Letter>> = HashMap::new();
-    let g = Graph::explore(
+    let g = Graph::explore_counted(
         init,
-        |s: &TbaState, out: &mut Vec<(TbaState, (u32, Letter))>| {
+        |n: &Node, out: &mut Vec<(Node, Step)>| {
+            let s = &n.state;
             let core = tba.locations[s.loc as usize].core;
             let letters = letter_cache.entry(core).or_insert_with(|| {
                 let mut ls: Vec<Letter> = tba.cores[core as usize]
@@ -352,35 +434,65 @@ fn witness_impl(
                 ls
             });
             let mut tmp = Vec::new();
-            let dmax = super::tba::useful_delays(
-                &tba.cores[core as usize].active,
-                &s.clocks,
-                tba.saturation,
-            );
-            let (dmin, dmax) = match fixed {
-                Some((t, _)) => (t, t),
-                None => (1, dmax),
-            };
-            for d in dmin..=dmax {
+            let mut read = |ticks: u32, label: i128, out: &mut Vec<(Node, Step)>| {
                 for &a in letters.iter() {
                     tmp.clear();
-                    tba.step_ticks(s, d, a, &mut tmp);
+                    tba.step_ticks(s, ticks, a, &mut tmp);
                     tmp.sort();
                     tmp.dedup();
                     for t in tmp.drain(..) {
-                        out.push((t, (d, a)));
+                        out.push((
+                            Node {
+                                state: t,
+                                waiting: false,
+                            },
+                            (label, Some(a)),
+                        ));
+                    }
+                }
+            };
+            match (fixed, n.waiting) {
+                (Some((t, exact)), _) => read(t, exact, out),
+                (None, true) => {
+                    read(0, 0, out);
+                    if let Some(t) = tick(tba, s, true) {
+                        out.push((
+                            Node {
+                                state: t,
+                                waiting: true,
+                            },
+                            (1, None),
+                        ));
+                    }
+                }
+                (None, false) => {
+                    if let Some(t) = tick(tba, s, false) {
+                        out.push((
+                            Node {
+                                state: t,
+                                waiting: true,
+                            },
+                            (1, None),
+                        ));
                     }
                 }
             }
-            // Keep one edge per target (the first: smallest delay, then smallest letter).
+            // Keep one edge per target (the first: smallest letter).
             let mut seen = BTreeSet::new();
             out.retain(|(t, _)| seen.insert(t.clone()));
         },
+        |n: &Node| !n.waiting,
         max_states,
     )?;
     let full = tba.full_acceptance();
-    let Some((s0, in_comp)) = g.accepting_component(|s| tba.locations[s.loc as usize].acc, full)
-    else {
+    let acc = |n: &Node| {
+        if n.waiting {
+            0
+        } else {
+            tba.locations[n.state.loc as usize].acc
+        }
+    };
+    let Some((s0, in_comp)) = g.accepting_component_at(acc, |n| !n.waiting, full) else {
         return Ok(None);
     };
     let inside = |v: u32| in_comp[v as usize] == 1;
@@ -390,7 +502,7 @@ fn witness_impl(
         return Ok(None);
     };
     let first = prefix.first().map_or(s0, |(v, _)| *v);
-    let Some(&(_, (_, a0))) = g.init.iter().find(|(v, _)| *v == first) else {
+    let Some(&(_, (_, Some(a0)))) = g.init.iter().find(|(v, _)| *v == first) else {
         return Ok(None);
     };
     // Cycle: from s0 through each acceptance set, back to s0.
@@ -398,7 +510,7 @@ fn witness_impl(
     let mut cur = s0;
     for k in 0..tba.acceptance.len() {
         let bit = 1u64 << k;
-        let has = |v: u32| tba.locations[g.nodes[v as usize].loc as usize].acc & bit != 0;
+        let has = |v: u32| acc(&g.nodes[v as usize]) & bit != 0;
         if has(cur) {
             continue;
         }
@@ -431,19 +543,22 @@ fn witness_impl(
     let label = |(v, i): (u32, usize)| g.adj[v as usize][i].1;
     for &st in &prefix {
         let (d, a) = label(st);
-        t += fixed.map_or(d as i128, |(_, x)| x);
-        letters.push(name(a));
-        times.push(rational::q(t) * tba.delta);
+        t += d;
+        if let Some(a) = a {
+            letters.push(name(a));
+            times.push(rational::q(t) * tba.delta);
+        }
     }
     let loop_start = letters.len();
     let mut period: i128 = 0;
     for &st in &cycle {
         let (d, a) = label(st);
-        let d = fixed.map_or(d as i128, |(_, x)| x);
         t += d;
         period += d;
-        letters.push(name(a));
-        times.push(rational::q(t) * tba.delta);
+        if let Some(a) = a {
+            letters.push(name(a));
+            times.push(rational::q(t) * tba.delta);
+        }
     }
     Ok(Some(LassoWord {
         letters,

@@ -843,6 +843,11 @@ fn build_graph(
         std::collections::VecDeque::new();
     seen.insert((0, zero.clone()));
     queue.push_back((0, zero));
+    // Delayed valuations (core, clock values after a delay, before reading a letter) already
+    // tried, and how many may be kept.
+    let mut waiting: std::collections::HashSet<(u32, Box<[u32]>)> =
+        std::collections::HashSet::new();
+    let max_waiting = max_states.saturating_mul(4);
 
     while let Some((loc, val)) = queue.pop_front() {
         let ci = locations[loc as usize].core as usize;
@@ -934,14 +939,30 @@ fn build_graph(
             useful_delays(&core.active, &val, sat)
         };
         let dmin = if loc == 0 || syntactic { 0 } else { 1 };
+        let mut v = val.clone();
         for d in dmin..=dmax {
-            let mut v = val.clone();
-            for &c in &core.active {
-                let x = &mut v[c as usize];
-                *x = x.saturating_add(d).min(sat);
+            if d > 0 {
+                for &c in &core.active {
+                    let x = &mut v[c as usize];
+                    *x = x.saturating_add(1).min(sat);
+                }
             }
             if !syntactic && core.invariant.iter().any(|&(c, h)| v[c as usize] > h) {
                 break; // larger delays violate it too
+            }
+            if d > 0 {
+                // The valuation after the delay, before the letter: when an earlier state
+                // reached it, its letters and every longer delay have been tried from there
+                // (same core, same clock values), so nothing new follows. This keeps the
+                // exploration linear in the run states instead of states × delays.
+                let key = (ci as u32, v.clone());
+                if waiting.contains(&key) {
+                    break;
+                }
+                if waiting.len() >= max_waiting {
+                    return Err(None);
+                }
+                waiting.insert(key);
             }
             'edges: for (k, e) in ps.iter().enumerate() {
                 for g in &e.guard {
