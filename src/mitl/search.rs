@@ -28,19 +28,7 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
     /// Explores from `init`; `Err(n)` when more than `max_nodes` nodes are reachable.
     fn explore(
         init: Vec<(N, L)>,
-        succ: impl FnMut(&N, &mut Vec<(N, L)>),
-        max_nodes: usize,
-    ) -> Result<Self, usize> {
-        Self::explore_counted(init, succ, |_| true, max_nodes)
-    }
-
-    /// Like [`Graph::explore`], but only the nodes meeting `counted` count towards `max_nodes`;
-    /// the others are limited to as many again (so at most `2 × max_nodes` nodes in all).
-    /// `Err(n)`: `n` counted nodes were reached.
-    fn explore_counted(
-        init: Vec<(N, L)>,
         mut succ: impl FnMut(&N, &mut Vec<(N, L)>),
-        counted: impl Fn(&N) -> bool,
         max_nodes: usize,
     ) -> Result<Self, usize> {
         let mut g = Graph {
@@ -58,11 +46,9 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
             g.init.push((id, l));
         }
         let mut buf = Vec::new();
-        let mut ncounted = g.nodes.iter().filter(|n| counted(n)).count();
-        let mut nother = g.nodes.len() - ncounted;
         while let Some(id) = queue.pop_front() {
-            if ncounted > max_nodes || nother > max_nodes {
-                return Err(ncounted);
+            if g.nodes.len() > max_nodes {
+                return Err(g.nodes.len());
             }
             buf.clear();
             let n = g.nodes[id as usize].clone();
@@ -71,11 +57,6 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
             for (m, l) in buf.drain(..) {
                 let (mid, new) = g.intern(m);
                 if new {
-                    if counted(&g.nodes[mid as usize]) {
-                        ncounted += 1;
-                    } else {
-                        nother += 1;
-                    }
                     queue.push_back(mid);
                 }
                 out.push((mid, l));
@@ -353,8 +334,9 @@ struct Node {
     waiting: bool,
 }
 
-/// A step of the emptiness graph: `ticks` elapse, then (`Some(a)`) the letter `a` is read.
-type Step = (i128, Option<Letter>);
+/// A step of the emptiness graph: `None` lets one tick elapse; `Some(a)` reads the letter `a`
+/// (after the fixed step, when there is one).
+type Step = Option<Letter>;
 
 /// `s` after one more tick (clocks saturated); `None` when the invariant of its location
 /// forbids it, or (`only_if_changed`) when every active clock is already saturated.
@@ -413,12 +395,12 @@ fn witness_impl(
                     state: s,
                     waiting: false,
                 },
-                (0i128, Some(a)),
+                Some(a),
             ));
         }
     }
     let mut letter_cache: HashMap<u32, Vec<Letter>> = HashMap::new();
-    let g = Graph::explore_counted(
+    let g = Graph::explore(
         init,
         |n: &Node, out: &mut Vec<(Node, Step)>| {
             let s = &n.state;
@@ -434,7 +416,7 @@ fn witness_impl(
                 ls
             });
             let mut tmp = Vec::new();
-            let mut read = |ticks: u32, label: i128, out: &mut Vec<(Node, Step)>| {
+            let mut read = |ticks: u32, out: &mut Vec<(Node, Step)>| {
                 for &a in letters.iter() {
                     tmp.clear();
                     tba.step_ticks(s, ticks, a, &mut tmp);
@@ -446,22 +428,22 @@ fn witness_impl(
                                 state: t,
                                 waiting: false,
                             },
-                            (label, Some(a)),
+                            Some(a),
                         ));
                     }
                 }
             };
             match (fixed, n.waiting) {
-                (Some((t, exact)), _) => read(t, exact, out),
+                (Some((t, _)), _) => read(t, out),
                 (None, true) => {
-                    read(0, 0, out);
+                    read(0, out);
                     if let Some(t) = tick(tba, s, true) {
                         out.push((
                             Node {
                                 state: t,
                                 waiting: true,
                             },
-                            (1, None),
+                            None,
                         ));
                     }
                 }
@@ -472,7 +454,7 @@ fn witness_impl(
                                 state: t,
                                 waiting: true,
                             },
-                            (1, None),
+                            None,
                         ));
                     }
                 }
@@ -481,7 +463,6 @@ fn witness_impl(
             let mut seen = BTreeSet::new();
             out.retain(|(t, _)| seen.insert(t.clone()));
         },
-        |n: &Node| !n.waiting,
         max_states,
     )?;
     let full = tba.full_acceptance();
@@ -502,7 +483,7 @@ fn witness_impl(
         return Ok(None);
     };
     let first = prefix.first().map_or(s0, |(v, _)| *v);
-    let Some(&(_, (_, Some(a0)))) = g.init.iter().find(|(v, _)| *v == first) else {
+    let Some(&(_, Some(a0))) = g.init.iter().find(|(v, _)| *v == first) else {
         return Ok(None);
     };
     // Cycle: from s0 through each acceptance set, back to s0.
@@ -540,7 +521,12 @@ fn witness_impl(
     let mut letters = vec![name(a0)];
     let mut t: i128 = 0;
     let mut times = vec![rational::q(0)];
-    let label = |(v, i): (u32, usize)| g.adj[v as usize][i].1;
+    // (ticks elapsed, letter read) of a step
+    let label = |(v, i): (u32, usize)| match (g.adj[v as usize][i].1, fixed) {
+        (None, _) => (1, None),
+        (Some(a), Some((_, exact))) => (exact, Some(a)),
+        (Some(a), None) => (0, Some(a)),
+    };
     for &st in &prefix {
         let (d, a) = label(st);
         t += d;
@@ -566,4 +552,106 @@ fn witness_impl(
         loop_start,
         period: rational::q(period) * tba.delta,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mitl::eval::holds;
+    use crate::mitl::formula::{Formula, FormulaKind, Interval};
+    use crate::mitl::tba::{check_task, lower, TbaLimits};
+    use crate::span::Span;
+
+    fn mk(kind: FormulaKind) -> Formula {
+        Formula::new(kind, Span::new(0, 1))
+    }
+    fn red() -> Formula {
+        mk(FormulaKind::Prop("red".into()))
+    }
+    fn iv(lo: i128, hi: Option<i128>) -> Interval {
+        Interval {
+            lo: rational::q(lo),
+            lo_closed: true,
+            hi: hi.map(rational::q),
+            hi_closed: hi.is_some(),
+            span: Span::new(0, 1),
+        }
+    }
+    /// `F[lo, hi] red && G[0, 5000] !red`.
+    fn task(lo: i128, hi: Option<i128>) -> Formula {
+        let f = mk(FormulaKind::Eventually(iv(lo, hi), Box::new(red())));
+        let not_red = mk(FormulaKind::Not(Box::new(red())));
+        let g = mk(FormulaKind::Always(iv(0, Some(5000)), Box::new(not_red)));
+        mk(FormulaKind::And(Box::new(f), Box::new(g)))
+    }
+    fn eighth() -> Q {
+        rational::ratio(1, 8).unwrap()
+    }
+
+    // Windows of 40,000 ticks of δ = 1/8: the emptiness check used to try every delay from
+    // every state (40,000² steps); it now moves one tick at a time.
+
+    #[test]
+    fn large_window_satisfiable_task_checks_clean_with_a_witness() {
+        let f = task(5000, None);
+        let props = vec!["red".to_string()];
+        let limits = TbaLimits::default();
+        assert!(check_task(&f, &props, &eighth(), &limits).is_empty());
+        let tba = lower(&f, &props, &eighth(), &limits).unwrap();
+        let w = witness(&tba).unwrap();
+        assert!(w.is_well_formed() && holds(&f, &w), "{w:?}");
+        assert!(accepts(&tba, &w));
+        // With every step T the witness has 40,000 positions before the red one (too long for
+        // the quadratic evaluator in a debug test): check its shape and its acceptance.
+        let w = witness_with_step(&tba, &eighth(), usize::MAX)
+            .unwrap()
+            .unwrap();
+        assert!(w.is_well_formed() && accepts(&tba, &w), "{w:?}");
+        assert!(w.times.windows(2).all(|p| p[1] - p[0] == eighth()));
+        let t = w.letters.iter().position(|l| l.contains("red")).unwrap();
+        assert_eq!(w.times[t], rational::q(5000) + eighth());
+    }
+
+    #[test]
+    fn large_window_unsatisfiable_task_is_e0410() {
+        let f = task(0, Some(5000));
+        let props = vec!["red".to_string()];
+        let d = check_task(&f, &props, &eighth(), &TbaLimits::default());
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].code, "E0410");
+        let tba = lower(&f, &props, &eighth(), &TbaLimits::default()).unwrap();
+        assert!(witness(&tba).is_none());
+    }
+
+    #[test]
+    fn large_window_over_the_state_limit_is_reported_as_a_limit() {
+        // 16 × 1000 states allowed, the delays alone need 40,000: undecided, said so.
+        let limits = TbaLimits {
+            max_locations: 1000,
+            max_formula_size: 200,
+        };
+        let f = task(5000, None);
+        let d = check_task(&f, &["red".to_string()], &eighth(), &limits);
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].code, "W0401");
+    }
+
+    #[test]
+    fn waiting_states_do_not_change_small_answers() {
+        // F[2,3] red && G[0,2] !red with T = 1: red at 3 is the only way, and a witness
+        // whose steps all last 1 exists.
+        let e = mk(FormulaKind::Eventually(iv(2, Some(3)), Box::new(red())));
+        let not_red = mk(FormulaKind::Not(Box::new(red())));
+        let g = mk(FormulaKind::Always(iv(0, Some(2)), Box::new(not_red)));
+        let f = mk(FormulaKind::And(Box::new(e), Box::new(g)));
+        let props = vec!["red".to_string()];
+        let tba = lower(&f, &props, &rational::q(1), &TbaLimits::default()).unwrap();
+        let w = witness(&tba).unwrap();
+        assert!(holds(&f, &w), "{w:?}");
+        let w = witness_with_step(&tba, &rational::q(1), usize::MAX)
+            .unwrap()
+            .unwrap();
+        assert!(holds(&f, &w), "{w:?}");
+        assert!(w.letters[3].contains("red"), "{w:?}");
+    }
 }
