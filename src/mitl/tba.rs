@@ -795,11 +795,12 @@ pub const SEMANTIC_STATES: usize = 1 << 16;
 /// Builds the locations and edges.
 ///
 /// Semantic (`semantic = Some(budget)`): only what some run on a δ-word can use: the
-/// reachable run states (location, saturated valuation) are explored with every delay; the
+/// reachable run states (location, saturated valuation) are explored with every delay (one
+/// tick at a time, stopping at a delayed valuation already tried from an earlier state); the
 /// cores (sets of pending obligations) are expanded into candidate edges on first use; an edge
 /// is kept iff it is enabled in some reachable state. Dropping never-enabled edges (and so
 /// unreachable locations) does not change the set of runs. `Err(None)` when more than
-/// `budget` run states are reachable.
+/// `budget` run states (or 4 × `budget` delayed valuations) are reachable.
 ///
 /// Syntactic (`None`): every candidate edge of every reached core, every target location
 /// (larger, but its size does not depend on the clock values).
