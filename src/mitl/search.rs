@@ -138,6 +138,17 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
     /// The smallest node of the first (by smallest node) accepting component: one with a
     /// cycle whose nodes together meet every set of `full`.
     fn accepting_component(&self, acc: impl Fn(&N) -> u64, full: u64) -> Option<(u32, Vec<u32>)> {
+        self.accepting_component_at(acc, |_| true, full)
+    }
+
+    /// Like [`Graph::accepting_component`], the smallest node meeting `anchor` of the first
+    /// accepting component that has one.
+    fn accepting_component_at(
+        &self,
+        acc: impl Fn(&N) -> u64,
+        anchor: impl Fn(&N) -> bool,
+        full: u64,
+    ) -> Option<(u32, Vec<u32>)> {
         let (comp, ncomp) = self.sccs();
         let mut union = vec![0u64; ncomp as usize];
         let mut cyclic = vec![false; ncomp as usize];
@@ -145,7 +156,9 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
         for v in 0..self.nodes.len() {
             let c = comp[v] as usize;
             union[c] |= acc(&self.nodes[v]);
-            first[c] = first[c].min(v as u32);
+            if anchor(&self.nodes[v]) {
+                first[c] = first[c].min(v as u32);
+            }
             for (w, _) in &self.adj[v] {
                 if comp[*w as usize] as usize == c {
                     cyclic[c] = true;
@@ -153,7 +166,7 @@ impl<N: Clone + Eq + Hash, L: Clone> Graph<N, L> {
             }
         }
         let best = (0..ncomp as usize)
-            .filter(|&c| cyclic[c] && union[c] & full == full)
+            .filter(|&c| cyclic[c] && union[c] & full == full && first[c] != u32::MAX)
             .min_by_key(|&c| first[c])?;
         Some((
             first[best],
@@ -313,11 +326,55 @@ pub fn witness_with_step(
     witness_impl(tba, max_states, Some((t, exact)))
 }
 
+/// A node of the emptiness graph: an automaton state, either right after reading a position
+/// (`waiting == false`) or after some positive delay, before reading the next position.
+#[derive(Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+struct Node {
+    state: TbaState,
+    waiting: bool,
+}
+
+/// A step of the emptiness graph: `None` lets one tick elapse; `Some(a)` reads the letter `a`
+/// (after the fixed step, when there is one).
+type Step = Option<Letter>;
+
+/// `s` after one more tick (clocks saturated); `None` when the invariant of its location
+/// forbids it, or (`only_if_changed`) when every active clock is already saturated.
+fn tick(tba: &Tba, s: &TbaState, only_if_changed: bool) -> Option<TbaState> {
+    let core = &tba.cores[tba.locations[s.loc as usize].core as usize];
+    let mut v = s.clocks.clone();
+    let mut changed = false;
+    for &c in &core.active {
+        let x = &mut v[c as usize];
+        let y = x.saturating_add(1).min(tba.saturation);
+        changed |= y != *x;
+        *x = y;
+    }
+    if only_if_changed && !changed {
+        return None;
+    }
+    if core.invariant.iter().any(|&(c, h)| v[c as usize] > h) {
+        return None;
+    }
+    Some(TbaState {
+        loc: s.loc,
+        clocks: v,
+    })
+}
+
 fn witness_impl(
     tba: &Tba,
     max_states: usize,
     fixed: Option<(u32, i128)>,
 ) -> Result<Option<LassoWord>, usize> {
+    // Without a fixed step the delays are explored one tick at a time: a state after a
+    // position moves to a waiting state one tick later, a waiting state moves one tick on
+    // (while some active clock is not saturated and the invariant holds) or reads a letter.
+    // A delay of d ticks followed by a letter is a path of d tick steps and one read step, so
+    // the graph has the same runs as one with an edge per delay, with O(states × edges) work
+    // instead of O(states × delays × edges). Every cycle reads a letter (tick steps between
+    // waiting states strictly increase a clock), and only states after a position carry
+    // acceptance, so accepting components are those of the runs.
     let zero = TbaState {
         loc: 0,
         clocks: vec![0; tba.clocks.len()].into_boxed_slice(),
@@ -333,13 +390,20 @@ fn witness_impl(
         buf.sort();
         buf.dedup();
         for s in buf.drain(..) {
-            init.push((s, (0u32, a)));
+            init.push((
+                Node {
+                    state: s,
+                    waiting: false,
+                },
+                Some(a),
+            ));
         }
     }
     let mut letter_cache: HashMap<u32, Vec<Letter>> = HashMap::new();
     let g = Graph::explore(
         init,
-        |s: &TbaState, out: &mut Vec<(TbaState, (u32, Letter))>| {
+        |n: &Node, out: &mut Vec<(Node, Step)>| {
+            let s = &n.state;
             let core = tba.locations[s.loc as usize].core;
             let letters = letter_cache.entry(core).or_insert_with(|| {
                 let mut ls: Vec<Letter> = tba.cores[core as usize]
@@ -352,35 +416,64 @@ fn witness_impl(
                 ls
             });
             let mut tmp = Vec::new();
-            let dmax = super::tba::useful_delays(
-                &tba.cores[core as usize].active,
-                &s.clocks,
-                tba.saturation,
-            );
-            let (dmin, dmax) = match fixed {
-                Some((t, _)) => (t, t),
-                None => (1, dmax),
-            };
-            for d in dmin..=dmax {
+            let mut read = |ticks: u32, out: &mut Vec<(Node, Step)>| {
                 for &a in letters.iter() {
                     tmp.clear();
-                    tba.step_ticks(s, d, a, &mut tmp);
+                    tba.step_ticks(s, ticks, a, &mut tmp);
                     tmp.sort();
                     tmp.dedup();
                     for t in tmp.drain(..) {
-                        out.push((t, (d, a)));
+                        out.push((
+                            Node {
+                                state: t,
+                                waiting: false,
+                            },
+                            Some(a),
+                        ));
+                    }
+                }
+            };
+            match (fixed, n.waiting) {
+                (Some((t, _)), _) => read(t, out),
+                (None, true) => {
+                    read(0, out);
+                    if let Some(t) = tick(tba, s, true) {
+                        out.push((
+                            Node {
+                                state: t,
+                                waiting: true,
+                            },
+                            None,
+                        ));
+                    }
+                }
+                (None, false) => {
+                    if let Some(t) = tick(tba, s, false) {
+                        out.push((
+                            Node {
+                                state: t,
+                                waiting: true,
+                            },
+                            None,
+                        ));
                     }
                 }
             }
-            // Keep one edge per target (the first: smallest delay, then smallest letter).
+            // Keep one edge per target (the first: smallest letter).
             let mut seen = BTreeSet::new();
             out.retain(|(t, _)| seen.insert(t.clone()));
         },
         max_states,
     )?;
     let full = tba.full_acceptance();
-    let Some((s0, in_comp)) = g.accepting_component(|s| tba.locations[s.loc as usize].acc, full)
-    else {
+    let acc = |n: &Node| {
+        if n.waiting {
+            0
+        } else {
+            tba.locations[n.state.loc as usize].acc
+        }
+    };
+    let Some((s0, in_comp)) = g.accepting_component_at(acc, |n| !n.waiting, full) else {
         return Ok(None);
     };
     let inside = |v: u32| in_comp[v as usize] == 1;
@@ -390,7 +483,7 @@ fn witness_impl(
         return Ok(None);
     };
     let first = prefix.first().map_or(s0, |(v, _)| *v);
-    let Some(&(_, (_, a0))) = g.init.iter().find(|(v, _)| *v == first) else {
+    let Some(&(_, Some(a0))) = g.init.iter().find(|(v, _)| *v == first) else {
         return Ok(None);
     };
     // Cycle: from s0 through each acceptance set, back to s0.
@@ -398,7 +491,7 @@ fn witness_impl(
     let mut cur = s0;
     for k in 0..tba.acceptance.len() {
         let bit = 1u64 << k;
-        let has = |v: u32| tba.locations[g.nodes[v as usize].loc as usize].acc & bit != 0;
+        let has = |v: u32| acc(&g.nodes[v as usize]) & bit != 0;
         if has(cur) {
             continue;
         }
@@ -428,22 +521,30 @@ fn witness_impl(
     let mut letters = vec![name(a0)];
     let mut t: i128 = 0;
     let mut times = vec![rational::q(0)];
-    let label = |(v, i): (u32, usize)| g.adj[v as usize][i].1;
+    // (ticks elapsed, letter read) of a step
+    let label = |(v, i): (u32, usize)| match (g.adj[v as usize][i].1, fixed) {
+        (None, _) => (1, None),
+        (Some(a), Some((_, exact))) => (exact, Some(a)),
+        (Some(a), None) => (0, Some(a)),
+    };
     for &st in &prefix {
         let (d, a) = label(st);
-        t += fixed.map_or(d as i128, |(_, x)| x);
-        letters.push(name(a));
-        times.push(rational::q(t) * tba.delta);
+        t += d;
+        if let Some(a) = a {
+            letters.push(name(a));
+            times.push(rational::q(t) * tba.delta);
+        }
     }
     let loop_start = letters.len();
     let mut period: i128 = 0;
     for &st in &cycle {
         let (d, a) = label(st);
-        let d = fixed.map_or(d as i128, |(_, x)| x);
         t += d;
         period += d;
-        letters.push(name(a));
-        times.push(rational::q(t) * tba.delta);
+        if let Some(a) = a {
+            letters.push(name(a));
+            times.push(rational::q(t) * tba.delta);
+        }
     }
     Ok(Some(LassoWord {
         letters,
@@ -451,4 +552,106 @@ fn witness_impl(
         loop_start,
         period: rational::q(period) * tba.delta,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mitl::eval::holds;
+    use crate::mitl::formula::{Formula, FormulaKind, Interval};
+    use crate::mitl::tba::{check_task, lower, TbaLimits};
+    use crate::span::Span;
+
+    fn mk(kind: FormulaKind) -> Formula {
+        Formula::new(kind, Span::new(0, 1))
+    }
+    fn red() -> Formula {
+        mk(FormulaKind::Prop("red".into()))
+    }
+    fn iv(lo: i128, hi: Option<i128>) -> Interval {
+        Interval {
+            lo: rational::q(lo),
+            lo_closed: true,
+            hi: hi.map(rational::q),
+            hi_closed: hi.is_some(),
+            span: Span::new(0, 1),
+        }
+    }
+    /// `F[lo, hi] red && G[0, 5000] !red`.
+    fn task(lo: i128, hi: Option<i128>) -> Formula {
+        let f = mk(FormulaKind::Eventually(iv(lo, hi), Box::new(red())));
+        let not_red = mk(FormulaKind::Not(Box::new(red())));
+        let g = mk(FormulaKind::Always(iv(0, Some(5000)), Box::new(not_red)));
+        mk(FormulaKind::And(Box::new(f), Box::new(g)))
+    }
+    fn eighth() -> Q {
+        rational::ratio(1, 8).unwrap()
+    }
+
+    // Windows of 40,000 ticks of δ = 1/8: the emptiness check used to try every delay from
+    // every state (40,000² steps); it now moves one tick at a time.
+
+    #[test]
+    fn large_window_satisfiable_task_checks_clean_with_a_witness() {
+        let f = task(5000, None);
+        let props = vec!["red".to_string()];
+        let limits = TbaLimits::default();
+        assert!(check_task(&f, &props, &eighth(), &limits).is_empty());
+        let tba = lower(&f, &props, &eighth(), &limits).unwrap();
+        let w = witness(&tba).unwrap();
+        assert!(w.is_well_formed() && holds(&f, &w), "{w:?}");
+        assert!(accepts(&tba, &w));
+        // With every step T the witness has 40,000 positions before the red one (too long for
+        // the quadratic evaluator in a debug test): check its shape and its acceptance.
+        let w = witness_with_step(&tba, &eighth(), usize::MAX)
+            .unwrap()
+            .unwrap();
+        assert!(w.is_well_formed() && accepts(&tba, &w), "{w:?}");
+        assert!(w.times.windows(2).all(|p| p[1] - p[0] == eighth()));
+        let t = w.letters.iter().position(|l| l.contains("red")).unwrap();
+        assert_eq!(w.times[t], rational::q(5000) + eighth());
+    }
+
+    #[test]
+    fn large_window_unsatisfiable_task_is_e0410() {
+        let f = task(0, Some(5000));
+        let props = vec!["red".to_string()];
+        let d = check_task(&f, &props, &eighth(), &TbaLimits::default());
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].code, "E0410");
+        let tba = lower(&f, &props, &eighth(), &TbaLimits::default()).unwrap();
+        assert!(witness(&tba).is_none());
+    }
+
+    #[test]
+    fn large_window_over_the_state_limit_is_reported_as_a_limit() {
+        // 16 × 1000 states allowed, the delays alone need 40,000: undecided, said so.
+        let limits = TbaLimits {
+            max_locations: 1000,
+            max_formula_size: 200,
+        };
+        let f = task(5000, None);
+        let d = check_task(&f, &["red".to_string()], &eighth(), &limits);
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].code, "W0401");
+    }
+
+    #[test]
+    fn waiting_states_do_not_change_small_answers() {
+        // F[2,3] red && G[0,2] !red with T = 1: red at 3 is the only way, and a witness
+        // whose steps all last 1 exists.
+        let e = mk(FormulaKind::Eventually(iv(2, Some(3)), Box::new(red())));
+        let not_red = mk(FormulaKind::Not(Box::new(red())));
+        let g = mk(FormulaKind::Always(iv(0, Some(2)), Box::new(not_red)));
+        let f = mk(FormulaKind::And(Box::new(e), Box::new(g)));
+        let props = vec!["red".to_string()];
+        let tba = lower(&f, &props, &rational::q(1), &TbaLimits::default()).unwrap();
+        let w = witness(&tba).unwrap();
+        assert!(holds(&f, &w), "{w:?}");
+        let w = witness_with_step(&tba, &rational::q(1), usize::MAX)
+            .unwrap()
+            .unwrap();
+        assert!(holds(&f, &w), "{w:?}");
+        assert!(w.letters[3].contains("red"), "{w:?}");
+    }
 }
