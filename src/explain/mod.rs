@@ -141,7 +141,7 @@ impl<'m> Explainer<'m> {
     }
 
     /// A `NoPlan` of a variant, if it concerns [`Explainer::component`]; a failure of another
-    /// component (searched after this one, so this one had a run) stops the test instead.
+    /// component stops the test instead (a guard: the tests search this component only).
     fn about_component(&self, reason: NoPlanReason) -> Result<Feasibility, Stopped> {
         let ours = |g: &usize| self.component.is_empty() || self.component.contains(g);
         let concerned: Vec<usize> = match &reason {
