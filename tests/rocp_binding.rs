@@ -58,10 +58,13 @@ fn zero_drift_feasibility_flips_at_the_analytic_input_threshold() {
                     panic!("binding {:?}", inf.binding)
                 };
                 assert_eq!(umax, p.umax);
-                // Bisection gives a bound found feasible within 1e-4 (relative) above the
-                // threshold; below it only by the feasibility tolerance (1e-6·scale).
+                // Bisection gives a bound found feasible within 1e-3 (relative) above the
+                // threshold, then rounded up to four significant digits (one unit of the
+                // fourth digit more at most); below it only by the feasibility tolerance
+                // (1e-6·scale).
+                let unit = 10f64.powi(thr.log10().floor() as i32 - 3);
                 assert!(
-                    needed >= thr * (1.0 - 1e-5) && needed <= thr * (1.0 + 3e-4),
+                    needed >= thr * (1.0 - 1e-5) && needed <= thr * (1.0 + 1e-3) + unit,
                     "{needed} vs {thr}"
                 );
                 let diag = explain_infeasible(&below, 0, &p, &inf);

@@ -378,7 +378,7 @@ pub fn explain_infeasible(
         )
         .at(ag.umax_span, format!("u_max = {} here", sig(*umax, 4)))
         .with_note(format!(
-            "with u_max = {} the transition is feasible (bisection on its ROCP to a relative 1e-4, rounded up and solved again at this value)",
+            "with u_max = {} the transition is feasible (bisection on its ROCP to a relative 1e-3, rounded up and solved again at this value)",
             sig_up(*needed, 4)
         ))
         .with_help(format!(

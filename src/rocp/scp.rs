@@ -37,7 +37,7 @@ pub enum Tightened {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Binding {
     /// Feasible with a larger input bound; `needed` is the smallest bound found feasible by
-    /// bisection on cold solves (as the transition oracle solves) to a relative 1e-4, rounded
+    /// bisection on cold solves (as the transition oracle solves) to a relative 1e-3, rounded
     /// up to four significant digits and verified feasible at that value.
     InputBound { needed: f64, umax: f64 },
     /// Feasible without the corridor. `margin` is the smallest (tightened) corridor margin of
@@ -1088,7 +1088,7 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
     if cold(&with_umax(big)) {
         let (mut lo, mut hi) = (p.umax, big);
         let mut solves = 0;
-        while hi - lo > 1e-4 * hi && solves < 40 {
+        while hi - lo > 1e-3 * hi && solves < 40 {
             solves += 1;
             let mid = if hi / lo > 4.0 {
                 (lo * hi).sqrt()
