@@ -304,7 +304,9 @@ pub fn explain(
                     None
                 };
                 let why = match &inf {
-                    Some((_, inf)) => crate::rocp::report::binding_text(&inf.binding),
+                    Some((_, inf)) => {
+                        crate::rocp::report::binding_text_named(model, k.agent, &inf.binding)
+                    }
                     None => reason(r),
                 };
                 if i < MAX_DETAILED {

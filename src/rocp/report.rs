@@ -81,6 +81,28 @@ fn disc_text(d: Discretization) -> String {
 }
 
 /// One line per fact of the binding constraint.
+/// [`binding_text`] with the neighbour of a connectivity binding named (`` `a2` `` rather than
+/// "neighbour slot 0"), for agent `agent` of `model`.
+pub fn binding_text_named(model: &Model, agent: usize, b: &Binding) -> String {
+    let text = binding_text(b);
+    let slot = match b {
+        Binding::Connectivity { slot, .. } => Some(*slot),
+        Binding::RobustTightening {
+            constraint: Tightened::Connectivity { slot },
+            ..
+        } => Some(*slot),
+        _ => None,
+    };
+    let name = slot.and_then(|s| {
+        let j = *model.agents.get(agent)?.neighbours.get(s)?;
+        Some((s, model.agents.get(j)?.name.clone()))
+    });
+    match name {
+        Some((s, n)) => text.replace(&format!("neighbour slot {s}"), &format!("`{n}`")),
+        None => text,
+    }
+}
+
 pub fn binding_text(b: &Binding) -> String {
     match b {
         Binding::InputBound { needed, umax } => format!(

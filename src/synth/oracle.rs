@@ -205,9 +205,9 @@ impl TransitionOracle for RocpOracle<'_> {
                     }
                 }
             },
-            Outcome::Infeasible(inf) => {
-                TransitionResult::blocked(rocp::report::binding_text(&inf.binding))
-            }
+            Outcome::Infeasible(inf) => TransitionResult::blocked(
+                rocp::report::binding_text_named(self.model, key.agent, &inf.binding),
+            ),
             Outcome::SolverFailure { status, .. } => TransitionResult::solver_failure(status),
         }
     }
