@@ -264,8 +264,62 @@ fn check_umax_thresholds(path: &str) {
     let least = thresholds.iter().cloned().fold(f64::INFINITY, f64::min);
     let most = thresholds.iter().cloned().fold(0.0, f64::max);
     let head_help = head.help.as_deref().expect("headline help");
-    assert_eq!(number_after(head_help, "u_max must be at least "), least);
-    assert_eq!(number_after(head_help, "and at least "), most);
+    let range = head
+        .notes
+        .iter()
+        .find(|n| n.starts_with("every needed transition is bound by the input bound"))
+        .map(|s| s.as_str())
+        .unwrap_or(head_help);
+    assert_eq!(number_after(range, "u_max must be at least "), least);
+    assert_eq!(number_after(range, "and at least "), most);
+    // "with `umax = X` for `a1` the tasks have a run / still have no run": searched again
+    // from the spec's text with that bound, on a fresh abstraction.
+    if let Some(i) = head_help.find("with `umax = ") {
+        let claim = &head_help[i..];
+        let x = number_after(claim, "with `umax = ");
+        assert_eq!(x, most);
+        let agent = claim.split('`').nth(3).expect("agent");
+        let g = m
+            .agents
+            .iter()
+            .position(|a| a.name == agent)
+            .expect("agent");
+        let span = m.agents[g].umax_span;
+        let variant = edit(&src, vec![(span.start, span.end, format!("umax = {x};"))]);
+        let mv = model_of(&variant);
+        let compiled: Vec<mitlc::dynamics::Compiled> = mv
+            .agents
+            .iter()
+            .map(|a| {
+                mitlc::dynamics::Compiled::try_new(&a.dynamics.coupling, a.neighbours.len())
+                    .expect("compiles")
+            })
+            .collect();
+        let tasks: Vec<Option<&mitlc::mitl::formula::Formula>> = mv
+            .agents
+            .iter()
+            .map(|a| a.task.as_ref().map(|t| &t.formula))
+            .collect();
+        let r = synth::feasible(
+            &mv,
+            &compiled,
+            &tasks,
+            &mut Default::default(),
+            &[],
+            &mitlc::search::SearchLimits::from_model(&mv),
+            None,
+        );
+        let has_run = matches!(r, synth::Feasibility::Plan(_));
+        if claim.contains("the tasks have a run") {
+            assert!(has_run, "{path}: no run with umax = {x} for {agent}: {r:?}");
+        } else {
+            assert!(claim.contains("still have no run"), "{claim}");
+            assert!(
+                matches!(r, synth::Feasibility::NoPlan(_)),
+                "{path}: with umax = {x} for {agent}: {r:?}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -358,12 +358,33 @@ pub fn explain(
             if all_input && cut.len() <= MAX_DETAILED && !input_needed.is_empty() {
                 let most = input_needed.iter().cloned().fold(0.0, f64::max);
                 let least = input_needed.iter().cloned().fold(f64::INFINITY, f64::min);
-                d = d.with_help(format!(
-                    "every needed transition is bound by the input bound: u_max must be at least {} to enable one of them, and at least {} to enable all {} (other transitions may then be needed)",
+                let range = format!(
+                    "u_max must be at least {} to enable one of them, and at least {} to enable all {}",
                     sig_up(least, 4),
                     sig_up(most, 4),
                     input_needed.len()
-                ));
+                );
+                let ids: std::collections::BTreeSet<usize> =
+                    cut.iter().map(|(k, _)| k.agent).collect();
+                let single = (ids.len() == 1)
+                    .then(|| ids.iter().next().copied())
+                    .flatten();
+                let retry = single.map(|g| (g, with_umax(ex, agents, g, most)));
+                d = match retry {
+                    Some((g, Ok(true))) => d.with_note(format!("every needed transition is bound by the input bound: {range}")).with_help(format!(
+                        "with `umax = {}` for `{}` the tasks have a run in the abstraction the ROCP decides (searched again with that bound; synthesis then validates the run)",
+                        sig_up(most, 4),
+                        name(g)
+                    )),
+                    Some((g, Ok(false))) => d.with_help(format!(
+                        "every needed transition is bound by the input bound: {range}; with `umax = {}` for `{}` the tasks still have no run (searched again with that bound: other transitions are then needed)",
+                        sig_up(most, 4),
+                        name(g)
+                    )),
+                    _ => d.with_help(format!(
+                        "every needed transition is bound by the input bound: {range} (other transitions may then be needed)"
+                    )),
+                };
             }
         }
     }
@@ -372,4 +393,46 @@ pub fn explain(
     }
     out.insert(0, d);
     out
+}
+
+/// Whether the model's tasks of the component `agents` have a run in the ROCP abstraction when
+/// agent `g`'s input bound is `umax` (a fresh abstraction: every decision depends on it).
+fn with_umax(
+    ex: &mut Explainer<'_>,
+    agents: &[usize],
+    g: usize,
+    umax: f64,
+) -> Result<bool, Stopped> {
+    ex.spend()?;
+    let mut m = ex.model.clone();
+    match m.agents.get_mut(g) {
+        Some(a) => a.umax = umax,
+        None => return Err(Stopped("no such agent".into())),
+    }
+    let tasks: Vec<Option<&Formula>> = m
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            if agents.contains(&i) {
+                a.task.as_ref().map(|t| &t.formula)
+            } else {
+                None
+            }
+        })
+        .collect();
+    let mut decided = std::collections::BTreeMap::new();
+    match synth::feasible(
+        &m,
+        &ex.compiled,
+        &tasks,
+        &mut decided,
+        &[],
+        &ex.limits(),
+        Some(agents),
+    ) {
+        synth::Feasibility::Plan(_) => Ok(true),
+        synth::Feasibility::NoPlan(_) => Ok(false),
+        synth::Feasibility::Unknown(d) => Err(Stopped(d.message)),
+    }
 }
