@@ -612,6 +612,7 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
     let mut iterations = 0u32;
     // Linearized slack of the accepted iterations whose trust region was inactive.
     let mut stalled: Vec<f64> = Vec::new();
+    let mut collapsed = false;
     while iterations < p.solver.scp_max_iter {
         iterations += 1;
         let delta = (du_full * tau, 2.0 * sc * tau);
@@ -725,25 +726,15 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
             tau = 0.5 * tau.min(normalized);
         }
         if tau < 1e-9 {
-            return stall(
-                &Stall {
-                    p,
-                    model: &model,
-                    lay: &lay,
-                    lins: &lins,
-                    us: &us,
-                    xs: &xs,
-                    defect,
-                    full: (du_full, 2.0 * sc),
-                    lambda_max,
-                    tol_slack,
-                    iterations,
-                },
-                &mut socp,
-                "ScpTrustRegionCollapsed",
-            );
+            collapsed = true;
+            break;
         }
     }
+    let status = if collapsed {
+        "ScpTrustRegionCollapsed"
+    } else {
+        "ScpMaxIterations"
+    };
     stall(
         &Stall {
             p,
@@ -759,7 +750,7 @@ pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> C
             iterations,
         },
         &mut socp,
-        "ScpMaxIterations",
+        status,
     )
 }
 
@@ -1086,21 +1077,7 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
             && matches!(run(q, f, None), Core::Feasible(s) if violation(q, &s.states, &s.inputs) <= 1e-6 * scale(q))
     };
     if cold(&with_umax(big)) {
-        let (mut lo, mut hi) = (p.umax, big);
-        let mut solves = 0;
-        while hi - lo > 1e-3 * hi && solves < 40 {
-            solves += 1;
-            let mid = if hi / lo > 4.0 {
-                (lo * hi).sqrt()
-            } else {
-                0.5 * (lo + hi)
-            };
-            if cold(&with_umax(mid)) {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
+        let hi = bisect(p.umax, big, 1e-3, |u| cold(&with_umax(u)));
         // Report a value with four significant digits that is itself verified feasible (SCP
         // near the threshold is not exactly monotone in u_max): round up, then step up in the
         // last digit until a cold solve succeeds.
@@ -1120,23 +1097,15 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
         };
     }
     if let Some(mut best) = feasible(&with_umax(big), f, last_u) {
-        let (mut lo, mut hi) = (p.umax, big);
-        let mut solves = 0;
-        while hi - lo > 1e-4 * hi && solves < 40 {
-            solves += 1;
-            let mid = if hi / lo > 4.0 {
-                (lo * hi).sqrt()
-            } else {
-                0.5 * (lo + hi)
-            };
-            match feasible(&with_umax(mid), f, &best.inputs) {
+        let hi = bisect(p.umax, big, 1e-4, |u| {
+            match feasible(&with_umax(u), f, &best.inputs) {
                 Some(s) => {
-                    hi = mid;
                     best = s;
+                    true
                 }
-                None => lo = mid,
+                None => false,
             }
-        }
+        });
         return Binding::InputBound {
             needed: hi,
             umax: p.umax,
@@ -1146,6 +1115,27 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
         distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
         eps: p.terminal_radius(),
     }
+}
+
+/// Bisection of a threshold between `lo` (infeasible) and `hi` (feasible) to the relative
+/// accuracy `rel`, geometric while the bracket spans more than a factor 4, in at most 40
+/// tests; returns the smallest value found feasible.
+fn bisect(mut lo: f64, mut hi: f64, rel: f64, mut feasible_at: impl FnMut(f64) -> bool) -> f64 {
+    let mut solves = 0;
+    while hi - lo > rel * hi && solves < 40 {
+        solves += 1;
+        let mid = if hi / lo > 4.0 {
+            (lo * hi).sqrt()
+        } else {
+            0.5 * (lo + hi)
+        };
+        if feasible_at(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
 }
 
 /// The smallest number of `digits` significant digits that is at least `x` (up to rounding of
