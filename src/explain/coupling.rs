@@ -16,7 +16,11 @@ const MAX_WALK: usize = 10_000;
 
 /// The model's tasks of `agents` (`None` for every other agent and for `only`'s complement
 /// when `only` is given).
-fn tasks_of(model: &Model, agents: &[usize], only: Option<usize>) -> Vec<Option<Formula>> {
+pub(super) fn tasks_of(
+    model: &Model,
+    agents: &[usize],
+    only: Option<usize>,
+) -> Vec<Option<Formula>> {
     model
         .agents
         .iter()
@@ -33,10 +37,15 @@ fn tasks_of(model: &Model, agents: &[usize], only: Option<usize>) -> Vec<Option<
 }
 
 /// Explains a component whose joint product (in the ROCP abstraction) has no accepting run.
-pub fn explain(ex: &mut Explainer<'_>, agents: &[usize], base: Diagnostic) -> Vec<Diagnostic> {
+pub fn explain(
+    ex: &mut Explainer<'_>,
+    agents: &[usize],
+    base: Diagnostic,
+    explored: u64,
+) -> Vec<Diagnostic> {
     let model = ex.model;
     ex.component = agents.to_vec();
-    let explored = base.notes.last().cloned();
+    let explored = Some(search::exhausted_note(explored));
     let tasked: Vec<usize> = agents
         .iter()
         .copied()

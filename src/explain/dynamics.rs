@@ -10,14 +10,14 @@
 
 use super::conjuncts::Stopped;
 use super::Explainer;
-use crate::abstraction::{Abstraction, TransitionKey, TransitionResult, Verdict};
+use crate::abstraction::{TransitionKey, TransitionResult, Verdict};
 use crate::diag::Diagnostic;
 use crate::mitl::formula::Formula;
 use crate::model::Model;
 use crate::rocp::report::sig_up;
 use crate::rocp::Binding;
 use crate::search::SearchOutcome;
-use crate::synth::{self, OptimisticOracle, RocpOracle};
+use crate::synth::{self, RocpOracle};
 use rayon::prelude::*;
 
 /// The most blocked transitions explained one by one (the rest are counted).
@@ -121,24 +121,10 @@ pub fn needed_blocked(
     blocked.sort_by(|a, b| a.0.cmp(&b.0));
     let refs: Vec<Option<&Formula>> = tasks.iter().map(|t| t.as_ref()).collect();
     let tbas = synth::lower_tasks(model, &refs).map_err(|d| Stopped(d.message))?;
-    let optimistic = OptimisticOracle { model };
     let has_run = |set: &[usize], ex: &mut Explainer<'_>| -> Result<bool, Stopped> {
-        ex.spend()?;
-        let limits = ex.limits();
-        let mut abs = Abstraction::new(&optimistic, &model.grid);
-        for &i in set {
-            let (k, r) = &blocked[i];
-            abs.record(k, r.clone());
-        }
-        match synth::search_with(model, &tbas, &mut abs, &limits, Some(agents)) {
-            Err(d) => Err(Stopped(d.message)),
-            Ok(SearchOutcome::Plan(_)) => Ok(true),
-            Ok(SearchOutcome::NoPlan { reason, .. }) => ex.about_component(reason).map(|_| false),
-            Ok(o) => Err(Stopped(
-                o.diagnostic(model)
-                    .map(|d| d.message)
-                    .unwrap_or_else(|| "search limit reached".into()),
-            )),
+        match ex.search_optimistic(&tbas, set.iter().map(|&i| &blocked[i]), agents)? {
+            SearchOutcome::NoPlan { reason, .. } => ex.about_component(reason).map(|_| false),
+            _ => Ok(true),
         }
     };
     let all: Vec<usize> = (0..blocked.len()).collect();
@@ -409,18 +395,8 @@ fn with_umax(
         Some(a) => a.umax = umax,
         None => return Err(Stopped("no such agent".into())),
     }
-    let tasks: Vec<Option<&Formula>> = m
-        .agents
-        .iter()
-        .enumerate()
-        .map(|(i, a)| {
-            if agents.contains(&i) {
-                a.task.as_ref().map(|t| &t.formula)
-            } else {
-                None
-            }
-        })
-        .collect();
+    let owned = super::coupling::tasks_of(&m, agents, None);
+    let tasks: Vec<Option<&Formula>> = owned.iter().map(|t| t.as_ref()).collect();
     let mut decided = std::collections::BTreeMap::new();
     match synth::feasible(
         &m,

@@ -167,27 +167,44 @@ impl<'m> Explainer<'m> {
     /// Whether agent `agent`'s task `task` has an accepting run with every move between
     /// adjacent cells allowed (its relaxed product).
     pub fn geometry_feasible(&mut self, agent: usize, task: &Formula) -> Result<bool, Stopped> {
-        self.spend()?;
         let mut tasks: Vec<Option<&Formula>> = vec![None; self.model.agents.len()];
         if let Some(t) = tasks.get_mut(agent) {
             *t = Some(task);
         }
         let tbas = synth::lower_tasks(self.model, &tasks).map_err(|d| Stopped(d.message))?;
-        let optimistic = OptimisticOracle { model: self.model };
-        let mut abs = Abstraction::new(&optimistic, &self.model.grid);
-        match synth::search_with(self.model, &tbas, &mut abs, &self.limits(), Some(&[agent])) {
-            Err(d) => Err(Stopped(d.message)),
-            Ok(SearchOutcome::NoPlan {
+        match self.search_optimistic(&tbas, [], &[agent])? {
+            SearchOutcome::NoPlan {
                 reason:
                     NoPlanReason::GeometryAlone { agent: g } | NoPlanReason::NoInitialState { agent: g },
                 ..
-            }) if g == agent => Ok(false),
+            } if g == agent => Ok(false),
+            _ => Ok(true),
+        }
+    }
+
+    /// One search of `tbas` over the optimistic abstraction (every move between adjacent
+    /// cells enabled) with the transitions `blocks` blocked, of the components of `only`. A
+    /// plan or a `NoPlan`; a limit or an error stops the test.
+    fn search_optimistic<'b>(
+        &mut self,
+        tbas: &[Option<crate::mitl::Tba>],
+        blocks: impl IntoIterator<Item = &'b (TransitionKey, TransitionResult)>,
+        only: &[usize],
+    ) -> Result<SearchOutcome, Stopped> {
+        self.spend()?;
+        let optimistic = OptimisticOracle { model: self.model };
+        let mut abs = Abstraction::new(&optimistic, &self.model.grid);
+        for (k, r) in blocks {
+            abs.record(k, r.clone());
+        }
+        match synth::search_with(self.model, tbas, &mut abs, &self.limits(), Some(only)) {
+            Err(d) => Err(Stopped(d.message)),
             Ok(o @ SearchOutcome::LimitReached { .. }) => Err(Stopped(
                 o.diagnostic(self.model)
                     .map(|d| d.message)
                     .unwrap_or_else(|| "search limit reached".into()),
             )),
-            Ok(_) => Ok(true),
+            Ok(o) => Ok(o),
         }
     }
 
@@ -393,7 +410,11 @@ pub fn no_plan(model: &Model, outcome: &SearchOutcome, res: &SynthResult) -> Vec
             if *solver_failures > 0 {
                 return vec![dynamics::solver_failures(&ex, agents, base)];
             }
-            coupling::explain(&mut ex, agents, base)
+            let explored = match outcome {
+                SearchOutcome::NoPlan { explored, .. } => *explored,
+                _ => 0,
+            };
+            coupling::explain(&mut ex, agents, base, explored)
         }
     }
 }

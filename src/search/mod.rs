@@ -542,13 +542,16 @@ impl SearchOutcome {
                             d = d.with_label(t.span, "planned jointly with this task");
                         }
                     }
-                    d.with_note(format!(
-                        "every reachable joint product state explored ({explored} states)"
-                    ))
+                    d.with_note(exhausted_note(*explored))
                 }
             }),
         }
     }
+}
+
+/// The note of an exhausted search: how many product states it explored.
+pub fn exhausted_note(explored: u64) -> String {
+    format!("every reachable joint product state explored ({explored} states)")
 }
 
 /// Hex steps from `from` to the nearest cell of `targets` over the cells of W, every move
