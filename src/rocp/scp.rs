@@ -4,12 +4,20 @@
 use super::discretize::{mat_vec, rk4_step, AffineMap, Discretization, Lin, Step, INNER, M2};
 use super::hessian::{lagrangian_hessian, Weights};
 use super::problem::Problem;
-use super::socp::{active_links, assemble, curvature, Layout, Multipliers, Socp, SocpResult};
+use super::socp::{
+    active_links, assemble, curvature, kkt_residual, Layout, Multipliers, Socp, SocpResult,
+};
 use crate::dynamics::Coupling;
 use crate::geometry::{HalfPlane, Side};
 use serde::Serialize;
 use std::cell::Cell;
 use std::time::Instant;
+
+/// The relative KKT residual at which an accepted iterate is taken as converged
+/// ([`kkt_residual`]). Chosen by measurement: on the 68 instances of `benches/rocp.rs` the
+/// optima move by at most 5e-9 relative (1e-4 would move them by 7.5e-9 and save no more
+/// subproblems).
+const KKT_TOL: f64 = 1e-5;
 
 thread_local! {
     /// The deadline of the solves on this thread ([`with_deadline`]).
@@ -458,6 +466,8 @@ struct Candidate {
     nu: f64,
     /// The subproblem's multipliers (for the next iterations' second-order information).
     mults: Multipliers,
+    /// The subproblem's solution (every variable).
+    z: Vec<f64>,
     lins: Vec<Lin>,
     defect: f64,
     viol: f64,
@@ -544,6 +554,7 @@ fn subproblem(
     Sub::Ok(Candidate {
         nu: mults.max_dyn,
         mults,
+        z,
         model_merit: j + curv + lambda * (slack + wsum),
         merit: j + lambda * (defect + viol),
         us: nu,
@@ -810,6 +821,19 @@ fn run_scp(
             let same = lin_close(&lins, &cand.lins);
             let tr_inactive = step < 0.999 * delta.0 && xstep < 0.999 * delta.1;
             let restoring = viol > tol_defect;
+            // The candidate is a KKT point of the ROCP itself (to `KKT_TOL`), with the
+            // subproblem's multipliers: the SCP has converged there, and the subproblem that
+            // would only confirm it is not solved.
+            let kkt = !restoring
+                && tr_inactive
+                && cand.slack <= tol_slack
+                && cand.defect <= tol_defect
+                && cand.viol <= tol_defect
+                && {
+                    let data = assemble(p, &lay, &cand.lins, &us, &xs, delta);
+                    let (res, compl) = kkt_residual(p, &lay, &data, &cand.z, &cand.mults.all);
+                    res <= KKT_TOL && compl <= KKT_TOL * (1.0 + cost_of(p, &cand.xs, &cand.us))
+                };
             let slack = cand.slack;
             let cand_nu = cand.nu;
             us = cand.us;
@@ -829,6 +853,7 @@ fn run_scp(
             // own linearization: a fixed point of the SCP, even when the iterate it started
             // from violated the state constraints (a warm start off the measured state).
             let stationary = (same && tr_inactive)
+                || kkt
                 || (!restoring && (step <= p.solver.scp_tol || (pred <= tiny && tr_inactive)));
             // A slack that stays put over four unrestricted steps has converged even when the
             // iterates still creep (SCP converges linearly when the slack is nonzero).

@@ -395,6 +395,48 @@ pub fn curvature(hess: &Hessian, p: &Problem, lay: &Layout, z: &[f64]) -> f64 {
     t
 }
 
+/// How far the subproblem's solution `z` with its multipliers `y` is from a KKT point of the
+/// ROCP itself, judged with the rows `data` assembled from the linearization at `z` (and
+/// otherwise the same rows as the subproblem's): the ∞-norm of the Lagrangian's gradient in
+/// the inputs and states, `∇J(z) + Aᵀy`, relative to `1 +` its largest term, and the
+/// complementarity `|Σ y_i (b_i − (A z)_i)|` over the cone rows. The subproblem's own KKT
+/// conditions hold at the linearization it was solved with (to clarabel's accuracy), with the
+/// curvature term centred at the previous iterate; at the new linearization that term is
+/// zero, so both figures measure exactly what the linearization and the curvature missed.
+pub fn kkt_residual(p: &Problem, lay: &Layout, data: &Data, z: &[f64], y: &[f64]) -> (f64, f64) {
+    if z.len() != lay.nvar || y.len() != data.nrows || data.b.len() != data.nrows {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    let (pm, q) = cost(p, lay, 0.0, None);
+    // ∇J = P z + q with P stored upper triangular.
+    let mut grad = q;
+    for col in 0..pm.n {
+        for i in pm.colptr[col]..pm.colptr[col + 1] {
+            let (row, v) = (pm.rowval[i], pm.nzval[i]);
+            grad[row] += v * z[col];
+            if row != col {
+                grad[col] += v * z[row];
+            }
+        }
+    }
+    let mut aty = vec![0.0; lay.nvar];
+    let mut az = vec![0.0; data.nrows];
+    let mut big = grad.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for &(r, c, v) in &data.trip {
+        aty[c] += v * y[r];
+        az[r] += v * z[c];
+        big = big.max((v * y[r]).abs());
+    }
+    let cols = (0..lay.n)
+        .flat_map(|k| [lay.u(k, 0), lay.u(k, 1)])
+        .chain((1..=lay.n).flat_map(|k| [lay.x(k, 0), lay.x(k, 1)]));
+    let res = cols.fold(0.0f64, |m, c| m.max((grad[c] + aty[c]).abs()));
+    let compl: f64 = (2 * lay.n..data.nrows)
+        .map(|r| y[r] * (data.b[r] - az[r]))
+        .sum();
+    (res / (1.0 + big), compl.abs())
+}
+
 /// The result of one SOCP.
 pub enum SocpResult {
     /// Primal solution and its multipliers.
@@ -411,6 +453,8 @@ pub struct Multipliers {
     pub dynamics: Vec<f64>,
     /// The interior corridor checks' (by period, check point, half-plane), ≥ 0.
     pub inner: Vec<f64>,
+    /// Every row's (clarabel's dual `z`, in row order).
+    pub all: Vec<f64>,
 }
 
 /// A clarabel solver kept across SCP iterations (the pattern is fixed).
@@ -553,6 +597,7 @@ impl Socp {
                         max_dyn,
                         dynamics,
                         inner,
+                        all: z.clone(),
                     },
                 )
             }
