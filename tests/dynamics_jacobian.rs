@@ -139,6 +139,11 @@ fn jacobians_match_central_differences() {
             let (f, jx, jn) = c.eval_with_jacobians(x, &nbrs);
             assert_eq!(f, c.eval(x, &nbrs), "{name}: value of the dual pass");
             assert_eq!(jx, c.jacobian_x(x, &nbrs), "{name}");
+            assert_eq!(
+                c.eval_jacobian_x(x, &nbrs),
+                (f, jx),
+                "{name}: value and Jacobian of one pass"
+            );
             assert_eq!(jn, c.jacobian_nbr(x, &nbrs), "{name}");
             assert_eq!(jn.len(), n);
             let scale = 1.0 + f[0].abs().max(f[1].abs());
@@ -163,6 +168,10 @@ fn coupling_trait_agrees() {
     let (x, nb) = ([0.3, -1.2], [[1.0, 2.0], [-0.5, 0.25]]);
     assert_eq!(dynamic.eval(x, &nb), c.eval(x, &nb));
     assert_eq!(dynamic.jacobian_x(x, &nb), c.jacobian_x(x, &nb));
+    assert_eq!(
+        dynamic.eval_jacobian_x(x, &nb),
+        (c.eval(x, &nb), c.jacobian_x(x, &nb))
+    );
 }
 
 #[test]

@@ -16,6 +16,11 @@ pub trait Coupling: Send + Sync {
     fn eval(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [f64; 2];
     /// `∂f/∂x` as rows: `jac[r][c] = ∂f_r/∂x_c`.
     fn jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [[f64; 2]; 2];
+    /// `f` and `∂f/∂x` together (the RK4 sensitivities need both at every stage); an
+    /// implementation may compute them in one pass.
+    fn eval_jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> ([f64; 2], [[f64; 2]; 2]) {
+        (self.eval(x, nbrs), self.jacobian_x(x, nbrs))
+    }
 }
 
 pub mod affine;

@@ -568,15 +568,21 @@ impl Compiled {
     /// except at the kinks of `abs` and `norm`, where the slope 0 (an element of the Clarke
     /// gradient) is used.
     pub fn jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [[f64; 2]; 2] {
+        self.eval_jacobian_x(x, nbrs).1
+    }
+
+    /// `(f, ∂f/∂x)` from the one forward pass of [`Compiled::jacobian_x`] (the duals carry the
+    /// value), bit for bit the values `eval` and `jacobian_x` give.
+    pub fn eval_jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> ([f64; 2], [[f64; 2]; 2]) {
         if self.error.is_some() {
-            return [[f64::NAN; 2]; 2];
+            return ([f64::NAN; 2], [[f64::NAN; 2]; 2]);
         }
         let out = with_regs::<Dual<f64, 2>, _>(self.code.len(), |regs| {
             run(&self.code, regs, |k| {
                 seeded::<f64, 2>(Self::point_input(x, nbrs, k), k, 0)
             })
         });
-        jac_of(out, 0)
+        ([out[0].v, out[1].v], jac_of(out, 0))
     }
 
     /// `∂f/∂x_k` for each neighbour slot `k`, as rows.
@@ -706,6 +712,10 @@ impl Coupling for Compiled {
 
     fn jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> [[f64; 2]; 2] {
         Compiled::jacobian_x(self, x, nbrs)
+    }
+
+    fn eval_jacobian_x(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> ([f64; 2], [[f64; 2]; 2]) {
+        Compiled::eval_jacobian_x(self, x, nbrs)
     }
 }
 

@@ -99,8 +99,7 @@ fn deriv(
     gam: &M2,
     u: [f64; 2],
 ) -> Deriv {
-    let fx = f.eval(x, nbrs);
-    let j = f.jacobian_x(x, nbrs);
+    let (fx, j) = f.eval_jacobian_x(x, nbrs);
     let dphi = mat_mul(&j, phi);
     let mut dgam = mat_mul(&j, gam);
     dgam[0][0] += 1.0;
