@@ -673,37 +673,30 @@ fn run_from(
     (core, lambda)
 }
 
-/// One SCP run; `second_order`: with the Lagrangian's curvature in the subproblems.
-#[allow(clippy::too_many_arguments)]
-fn run_scp(
+/// The initial iterate: the warm inputs (clipped to the input ball) with the warm states
+/// (`x_1..x_N`) or their rollout; cold, the straight line from x0 to x_des with the inputs
+/// that follow it against the drift (clipped).
+fn initial_guess(
     p: &Problem,
     f: &dyn Coupling,
+    model: &Discrete,
     warm: Option<&[[f64; 2]]>,
     warm_states: Option<&[[f64; 2]]>,
-    lambda0: Option<f64>,
-    real_time: bool,
-    second_order: bool,
-) -> (Core, f64) {
+) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
     let n = p.horizon;
-    let model = Discrete::new(p, f);
-    let lay = Layout::new(n, model.inner_count(), active_links(p));
-    let sc = scale(p);
-    let tol_slack = 1e-6 * sc;
-    let tol_defect = 1e-7 * sc;
-    // Initial guess.
-    let (mut us, mut xs): (Vec<[f64; 2]>, Vec<[f64; 2]>) = match warm {
+    let finite = |x: &[f64; 2]| x[0].is_finite() && x[1].is_finite();
+    let clipped = |u: [f64; 2]| {
+        if finite(&u) {
+            clip(u, p.umax)
+        } else {
+            [0.0; 2]
+        }
+    };
+    match warm {
         Some(w) if !w.is_empty() => {
             let us: Vec<[f64; 2]> = (0..n)
-                .map(|k| {
-                    let u = w.get(k).or(w.last()).copied().unwrap_or([0.0; 2]);
-                    if u[0].is_finite() && u[1].is_finite() {
-                        clip(u, p.umax)
-                    } else {
-                        [0.0; 2]
-                    }
-                })
+                .map(|k| clipped(w.get(k).or(w.last()).copied().unwrap_or([0.0; 2])))
                 .collect();
-            let finite = |x: &[f64; 2]| x[0].is_finite() && x[1].is_finite();
             let xs = match warm_states {
                 // The previous prediction shifted (x_1..x_N), not the inputs' rollout from the
                 // measured state, which drifts off when the measurement is off the prediction.
@@ -727,238 +720,393 @@ fn run_scp(
             let us = (0..n)
                 .map(|k| {
                     let fx = f.eval(xs[k], &p.nbr_pos);
-                    let u = [
+                    clipped([
                         (xs[k + 1][0] - xs[k][0]) / p.h - fx[0],
                         (xs[k + 1][1] - xs[k][1]) / p.h - fx[1],
-                    ];
-                    if u[0].is_finite() && u[1].is_finite() {
-                        clip(u, p.umax)
-                    } else {
-                        [0.0; 2]
-                    }
+                    ])
                 })
                 .collect();
             (us, xs)
         }
-    };
-    let (mut lins, mut defect) = model.linearize(&xs, &us);
-    let mut viol = state_violation(p, &xs);
-    // Normalized trust radius τ ∈ (0, 1]: Δ_u = D_u τ, Δ_x = 2 scale τ, with D_u twice the
-    // smaller of u_max and a typical input (distance over time plus the drift on the guess).
-    let drift0 = xs
-        .iter()
-        .map(|x| norm(f.eval(*x, &p.nbr_pos)))
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max);
-    let u_typ = p.umax.min(1.0 + dist(p.x0, p.x_des) / p.t_z() + drift0);
-    let du_full = 2.0 * u_typ;
-    // The slack weight starts at λ_max / 10⁵ and grows (never shrinks) to 10× the largest
-    // dynamics multiplier, up to λ_max; a moderate weight keeps the merit function from
-    // rejecting good steps, λ_max makes a remaining slack an infeasibility verdict.
-    let lambda_max = slack_weight_max(p, u_typ);
-    let mut lambda = match lambda0 {
-        Some(l) if l.is_finite() => l.clamp(1e-5 * lambda_max, lambda_max),
-        _ => 1e-5 * lambda_max,
-    };
-    let mut merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
-    let mut tau = 1.0f64;
-    let mut socp = Socp::new(lambda);
-    let mut iterations = 0u32;
-    // Linearized slack of the accepted iterations whose trust region was inactive.
-    let mut stalled: Vec<f64> = Vec::new();
-    let mut collapsed = false;
-    let mut pending_hessian: Option<Multipliers> = None;
-    while iterations < p.solver.scp_max_iter {
-        if deadline_passed() {
-            let status = DEADLINE_STATUS.to_string();
-            return (Core::Failure { status, iterations }, lambda);
+    }
+}
+
+/// What one SCP iteration leads to.
+enum Flow {
+    Continue,
+    Stop(Core),
+    /// The trust region collapsed (τ < 1e-9).
+    Collapsed,
+}
+
+/// The state of one SCP run: the current iterate, its linearization and merit, the trust
+/// region and the slack weight.
+struct Scp<'a> {
+    p: &'a Problem,
+    model: &'a Discrete<'a>,
+    lay: &'a Layout,
+    tol_slack: f64,
+    tol_defect: f64,
+    /// Δ_u at τ = 1, and Δ_x at τ = 1 (2 · scale).
+    du_full: f64,
+    dx_full: f64,
+    lambda_max: f64,
+    real_time: bool,
+    second_order: bool,
+    us: Vec<[f64; 2]>,
+    xs: Vec<[f64; 2]>,
+    lins: Vec<Lin>,
+    defect: f64,
+    viol: f64,
+    merit: f64,
+    lambda: f64,
+    tau: f64,
+    iterations: u32,
+    /// Linearized slack of the accepted iterations whose trust region was inactive.
+    stalled: Vec<f64>,
+    pending_hessian: Option<Multipliers>,
+}
+
+impl<'a> Scp<'a> {
+    fn new(
+        model: &'a Discrete<'a>,
+        lay: &'a Layout,
+        (us, xs): (Vec<[f64; 2]>, Vec<[f64; 2]>),
+        lambda0: Option<f64>,
+        (real_time, second_order): (bool, bool),
+    ) -> Scp<'a> {
+        let (p, f) = (model.p, model.f);
+        let sc = scale(p);
+        let (lins, defect) = model.linearize(&xs, &us);
+        let viol = state_violation(p, &xs);
+        // Normalized trust radius τ ∈ (0, 1]: Δ_u = D_u τ, Δ_x = 2 scale τ, with D_u twice the
+        // smaller of u_max and a typical input (distance over time plus the drift on the guess).
+        let drift0 = xs
+            .iter()
+            .map(|x| norm(f.eval(*x, &p.nbr_pos)))
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
+        let u_typ = p.umax.min(1.0 + dist(p.x0, p.x_des) / p.t_z() + drift0);
+        // The slack weight starts at λ_max / 10⁵ and grows (never shrinks) to 10× the largest
+        // dynamics multiplier, up to λ_max; a moderate weight keeps the merit function from
+        // rejecting good steps, λ_max makes a remaining slack an infeasibility verdict.
+        let lambda_max = slack_weight_max(p, u_typ);
+        let lambda = match lambda0 {
+            Some(l) if l.is_finite() => l.clamp(1e-5 * lambda_max, lambda_max),
+            _ => 1e-5 * lambda_max,
+        };
+        let merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
+        Scp {
+            p,
+            model,
+            lay,
+            tol_slack: 1e-6 * sc,
+            tol_defect: 1e-7 * sc,
+            du_full: 2.0 * u_typ,
+            dx_full: 2.0 * sc,
+            lambda_max,
+            real_time,
+            second_order,
+            us,
+            xs,
+            lins,
+            defect,
+            viol,
+            merit,
+            lambda,
+            tau: 1.0,
+            iterations: 0,
+            stalled: Vec::new(),
+            pending_hessian: None,
         }
-        iterations += 1;
-        if let Some(m) = pending_hessian.take() {
-            socp.set_hessian(sqp_hessian(&model, &lay, &lins, &xs, &us, &m));
+    }
+
+    /// One iteration: the subproblem at the current trust region (with one second-order
+    /// correction of a poor step), then the step's acceptance or the trust region's update.
+    fn iterate(&mut self, socp: &mut Socp) -> Flow {
+        let (p, model, lay) = (self.p, self.model, self.lay);
+        self.iterations += 1;
+        if let Some(m) = self.pending_hessian.take() {
+            socp.set_hessian(sqp_hessian(model, lay, &self.lins, &self.xs, &self.us, &m));
         }
-        let delta = (du_full * tau, 2.0 * sc * tau);
+        let delta = (self.du_full * self.tau, self.dx_full * self.tau);
         let mut cand = match subproblem(
-            p, &model, &lay, &mut socp, &lins, &us, &xs, delta, lambda, iterations,
+            p,
+            model,
+            lay,
+            socp,
+            &self.lins,
+            &self.us,
+            &self.xs,
+            delta,
+            self.lambda,
+            self.iterations,
         ) {
             Sub::Ok(c) => c,
-            Sub::Stop(core) => return (core, lambda),
+            Sub::Stop(core) => return Flow::Stop(core),
         };
         // Below this the predicted decrease is at the subproblem's accuracy (clarabel's gap
         // tolerance), and the ratio is noise.
-        let tiny = 1e-8 * (1.0 + merit.abs());
-        let pred = merit - cand.model_merit;
+        let tiny = 1e-8 * (1.0 + self.merit.abs());
+        let pred = self.merit - cand.model_merit;
         let mut ratio = if pred > tiny {
-            (merit - cand.merit) / pred
+            (self.merit - cand.merit) / pred
         } else {
             1.0
         };
         // Second-order correction of a poor step, once.
-        if ratio < 0.1 && pred > tiny && iterations < p.solver.scp_max_iter {
-            iterations += 1;
-            let lc = corrected(&model, &lins, &cand);
+        if ratio < 0.1 && pred > tiny && self.iterations < p.solver.scp_max_iter {
+            self.iterations += 1;
+            let lc = corrected(model, &self.lins, &cand);
             match subproblem(
-                p, &model, &lay, &mut socp, &lc, &us, &xs, delta, lambda, iterations,
+                p,
+                model,
+                lay,
+                socp,
+                &lc,
+                &self.us,
+                &self.xs,
+                delta,
+                self.lambda,
+                self.iterations,
             ) {
                 Sub::Ok(c2) => {
-                    let r2 = (merit - c2.merit) / pred;
+                    let r2 = (self.merit - c2.merit) / pred;
                     if r2 > ratio {
                         ratio = r2;
                         cand = c2;
                     }
                 }
                 Sub::Stop(Core::Failure { status, iterations }) => {
-                    return (Core::Failure { status, iterations }, lambda)
+                    return Flow::Stop(Core::Failure { status, iterations })
                 }
                 Sub::Stop(_) => {}
             }
         }
-        let step = max_diff(&us, &cand.us);
-        let xstep = max_diff(&xs, &cand.xs);
+        let step = max_diff(&self.us, &cand.us);
+        let xstep = max_diff(&self.xs, &cand.xs);
         // The step in units of the full trust region (shrinking starts from the step taken).
-        let normalized = (step / du_full).max(xstep / (2.0 * sc));
-        if pred <= tiny || ratio >= 1e-4 || viol > tol_defect {
-            let same = lin_close(&lins, &cand.lins);
-            let tr_inactive = step < 0.999 * delta.0 && xstep < 0.999 * delta.1;
-            let restoring = viol > tol_defect;
-            // The candidate is a KKT point of the ROCP itself (to `KKT_TOL`), with the
-            // subproblem's multipliers: the SCP has converged there, and the subproblem that
-            // would only confirm it is not solved.
-            let kkt = !restoring
-                && tr_inactive
-                && cand.slack <= tol_slack
-                && cand.defect <= tol_defect
-                && cand.viol <= tol_defect
-                && {
-                    let data = assemble(p, &lay, &cand.lins, &us, &xs, delta);
-                    let (res, compl) = kkt_residual(p, &lay, &data, &cand.z, &cand.mults.all);
-                    res <= KKT_TOL && compl <= KKT_TOL * (1.0 + cost_of(p, &cand.xs, &cand.us))
-                };
-            let slack = cand.slack;
-            let cand_nu = cand.nu;
-            us = cand.us;
-            xs = cand.xs;
-            lins = cand.lins;
-            defect = cand.defect;
-            viol = cand.viol;
-            merit = cand.merit;
-            // SQP: the next subproblems carry the Lagrangian's curvature at the new iterate,
-            // weighted by this subproblem's multipliers (computed when the next subproblem is
-            // solved: a run that stops here never needs it).
-            if second_order && model.affine.is_none() {
-                pending_hessian = Some(cand.mults);
-            }
-            // With the linearization unchanged at the candidate (exactly so for affine
-            // dynamics) and the trust region inactive, the candidate solves the subproblem of its
-            // own linearization: a fixed point of the SCP, even when the iterate it started
-            // from violated the state constraints (a warm start off the measured state).
-            let stationary = (same && tr_inactive)
-                || kkt
-                || (!restoring && (step <= p.solver.scp_tol || (pred <= tiny && tr_inactive)));
-            // A slack that stays put over four unrestricted steps has converged even when the
-            // iterates still creep (SCP converges linearly when the slack is nonzero).
-            if tr_inactive {
-                stalled.push(slack);
-            } else {
-                stalled.clear();
-            }
-            let settled = !restoring
-                && stalled.len() >= 4
-                && slack > 100.0 * tol_slack
-                && stalled[stalled.len() - 4..]
-                    .iter()
-                    .all(|s| (s - slack).abs() <= 1e-4 * slack);
-            if stationary && slack <= tol_slack && defect <= tol_defect && viol <= tol_defect {
-                let states = model.rollout(&us);
-                let cost = cost_of(p, &states, &us);
-                return (
-                    Core::Feasible(Solution {
-                        inputs: us,
-                        states,
-                        cost,
-                        iterations,
-                        unconverged: false,
-                    }),
-                    lambda,
-                );
-            }
-            // Real-time iteration: the first accepted iterate whose own nonlinear prediction
-            // meets every constraint is returned (unconverged), as a feasible plan.
-            if real_time {
-                if let Some(sol) = feasible_iterate(p, &model, &us, iterations, tol_defect) {
-                    return (Core::Feasible(sol), lambda);
-                }
-            }
-            let grown = (10.0 * cand_nu).clamp(lambda, lambda_max);
-            if (stationary || settled) && slack > tol_slack && lambda < lambda_max {
-                lambda = (10.0 * lambda).max(grown).min(lambda_max);
-                // Five decades from λ_max / 10⁵ may land an ulp below λ_max: that is λ_max.
-                if lambda >= (1.0 - 1e-9) * lambda_max {
-                    lambda = lambda_max;
-                }
-                socp.set_lambda(lambda);
-                merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
-                stalled.clear();
-                continue;
-            }
-            if grown > lambda {
-                lambda = grown;
-                socp.set_lambda(lambda);
-                merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
-            }
-            if (stationary || settled) && slack > tol_slack {
-                return (
-                    Core::Infeasible {
-                        last_u: us,
-                        evidence: Evidence::Slack,
-                        slack,
-                        iterations,
-                    },
-                    lambda,
-                );
-            }
-            if ratio > 0.5 || pred <= tiny {
-                tau = (2.0 * tau).min(1.0);
-            } else if ratio < 0.1 {
-                tau = 0.5 * tau.min(normalized);
+        let normalized = (step / self.du_full).max(xstep / self.dx_full);
+        if pred <= tiny || ratio >= 1e-4 || self.viol > self.tol_defect {
+            let trial = Trial {
+                delta,
+                step,
+                xstep,
+                pred,
+                tiny,
+                ratio,
+                normalized,
+            };
+            if let Some(core) = self.accept(socp, cand, &trial) {
+                return Flow::Stop(core);
             }
         } else {
-            tau = 0.5 * tau.min(normalized);
+            self.tau = 0.5 * self.tau.min(normalized);
         }
-        if tau < 1e-9 {
-            collapsed = true;
-            break;
+        if self.tau < 1e-9 {
+            return Flow::Collapsed;
+        }
+        Flow::Continue
+    }
+
+    /// Whether the accepted candidate is a KKT point of the ROCP itself (to `KKT_TOL`), with
+    /// the subproblem's multipliers: the SCP has converged there, and the subproblem that
+    /// would only confirm it is not solved.
+    fn is_kkt(&self, cand: &Candidate, delta: (f64, f64)) -> bool {
+        let p = self.p;
+        cand.slack <= self.tol_slack
+            && cand.defect <= self.tol_defect
+            && cand.viol <= self.tol_defect
+            && {
+                let data = assemble(p, self.lay, &cand.lins, &self.us, &self.xs, delta);
+                let (res, compl) = kkt_residual(p, self.lay, &data, &cand.z, &cand.mults.all);
+                res <= KKT_TOL && compl <= KKT_TOL * (1.0 + cost_of(p, &cand.xs, &cand.us))
+            }
+    }
+
+    /// Takes the candidate as the new iterate; returns the run's verdict when it ends here
+    /// (converged, a real-time iterate, or infeasible by slack), else updates λ and τ.
+    fn accept(&mut self, socp: &mut Socp, cand: Candidate, t: &Trial) -> Option<Core> {
+        let (p, tol_slack, tol_defect) = (self.p, self.tol_slack, self.tol_defect);
+        let same = lin_close(&self.lins, &cand.lins);
+        let tr_inactive = t.step < 0.999 * t.delta.0 && t.xstep < 0.999 * t.delta.1;
+        let restoring = self.viol > tol_defect;
+        let kkt = !restoring && tr_inactive && self.is_kkt(&cand, t.delta);
+        let slack = cand.slack;
+        let cand_nu = cand.nu;
+        self.us = cand.us;
+        self.xs = cand.xs;
+        self.lins = cand.lins;
+        self.defect = cand.defect;
+        self.viol = cand.viol;
+        self.merit = cand.merit;
+        // SQP: the next subproblems carry the Lagrangian's curvature at the new iterate,
+        // weighted by this subproblem's multipliers (computed when the next subproblem is
+        // solved: a run that stops here never needs it).
+        if self.second_order && self.model.affine.is_none() {
+            self.pending_hessian = Some(cand.mults);
+        }
+        // With the linearization unchanged at the candidate (exactly so for affine
+        // dynamics) and the trust region inactive, the candidate solves the subproblem of its
+        // own linearization: a fixed point of the SCP, even when the iterate it started
+        // from violated the state constraints (a warm start off the measured state).
+        let stationary = (same && tr_inactive)
+            || kkt
+            || (!restoring && (t.step <= p.solver.scp_tol || (t.pred <= t.tiny && tr_inactive)));
+        // A slack that stays put over four unrestricted steps has converged even when the
+        // iterates still creep (SCP converges linearly when the slack is nonzero).
+        if tr_inactive {
+            self.stalled.push(slack);
+        } else {
+            self.stalled.clear();
+        }
+        let settled = !restoring
+            && self.stalled.len() >= 4
+            && slack > 100.0 * tol_slack
+            && self.stalled[self.stalled.len() - 4..]
+                .iter()
+                .all(|s| (s - slack).abs() <= 1e-4 * slack);
+        if stationary && slack <= tol_slack && self.defect <= tol_defect && self.viol <= tol_defect
+        {
+            let states = self.model.rollout(&self.us);
+            let cost = cost_of(p, &states, &self.us);
+            return Some(Core::Feasible(Solution {
+                inputs: std::mem::take(&mut self.us),
+                states,
+                cost,
+                iterations: self.iterations,
+                unconverged: false,
+            }));
+        }
+        // Real-time iteration: the first accepted iterate whose own nonlinear prediction
+        // meets every constraint is returned (unconverged), as a feasible plan.
+        if self.real_time {
+            if let Some(sol) =
+                feasible_iterate(p, self.model, &self.us, self.iterations, tol_defect)
+            {
+                return Some(Core::Feasible(sol));
+            }
+        }
+        let grown = (10.0 * cand_nu).clamp(self.lambda, self.lambda_max);
+        if (stationary || settled) && slack > tol_slack && self.lambda < self.lambda_max {
+            self.raise_lambda(socp, grown);
+            return None;
+        }
+        if grown > self.lambda {
+            self.lambda = grown;
+            socp.set_lambda(self.lambda);
+            self.merit = cost_of(p, &self.xs, &self.us) + self.lambda * (self.defect + self.viol);
+        }
+        if (stationary || settled) && slack > tol_slack {
+            return Some(Core::Infeasible {
+                last_u: std::mem::take(&mut self.us),
+                evidence: Evidence::Slack,
+                slack,
+                iterations: self.iterations,
+            });
+        }
+        if t.ratio > 0.5 || t.pred <= t.tiny {
+            self.tau = (2.0 * self.tau).min(1.0);
+        } else if t.ratio < 0.1 {
+            self.tau = 0.5 * self.tau.min(t.normalized);
+        }
+        None
+    }
+
+    /// λ × 10 (at least `grown`), up to λ_max, at a stationary or settled iterate with a
+    /// nonzero slack.
+    fn raise_lambda(&mut self, socp: &mut Socp, grown: f64) {
+        self.lambda = (10.0 * self.lambda).max(grown).min(self.lambda_max);
+        // Five decades from λ_max / 10⁵ may land an ulp below λ_max: that is λ_max.
+        if self.lambda >= (1.0 - 1e-9) * self.lambda_max {
+            self.lambda = self.lambda_max;
+        }
+        socp.set_lambda(self.lambda);
+        self.merit = cost_of(self.p, &self.xs, &self.us) + self.lambda * (self.defect + self.viol);
+        self.stalled.clear();
+    }
+
+    /// Out of budget, or the trust region collapsed: the instance is decided all the same when
+    /// the current iterate's own prediction is feasible (the SCP creeps along a curved valley
+    /// of the cost, its steps limited by the linearization error, with every constraint met);
+    /// else the stall is examined ([`stall`]).
+    fn out_of_budget(&self, socp: &mut Socp, collapsed: bool) -> Core {
+        let p = self.p;
+        if let Some(sol) =
+            feasible_iterate(p, self.model, &self.us, self.iterations, self.tol_defect)
+        {
+            return Core::Feasible(sol);
+        }
+        let status = if collapsed {
+            "ScpTrustRegionCollapsed"
+        } else {
+            "ScpMaxIterations"
+        };
+        stall(
+            &Stall {
+                p,
+                model: self.model,
+                lay: self.lay,
+                lins: &self.lins,
+                us: &self.us,
+                xs: &self.xs,
+                defect: self.defect,
+                full: (self.du_full, self.dx_full),
+                lambda_max: self.lambda_max,
+                tol_slack: self.tol_slack,
+                iterations: self.iterations,
+            },
+            socp,
+            status,
+        )
+    }
+}
+
+/// The figures of one trial step that its acceptance is judged by.
+struct Trial {
+    delta: (f64, f64),
+    step: f64,
+    xstep: f64,
+    pred: f64,
+    tiny: f64,
+    ratio: f64,
+    normalized: f64,
+}
+
+/// One SCP run; `second_order`: with the Lagrangian's curvature in the subproblems.
+#[allow(clippy::too_many_arguments)]
+fn run_scp(
+    p: &Problem,
+    f: &dyn Coupling,
+    warm: Option<&[[f64; 2]]>,
+    warm_states: Option<&[[f64; 2]]>,
+    lambda0: Option<f64>,
+    real_time: bool,
+    second_order: bool,
+) -> (Core, f64) {
+    let model = Discrete::new(p, f);
+    let lay = Layout::new(p.horizon, model.inner_count(), active_links(p));
+    let guess = initial_guess(p, f, &model, warm, warm_states);
+    let mut scp = Scp::new(&model, &lay, guess, lambda0, (real_time, second_order));
+    let mut socp = Socp::new(scp.lambda);
+    let mut collapsed = false;
+    while scp.iterations < p.solver.scp_max_iter {
+        if deadline_passed() {
+            let status = DEADLINE_STATUS.to_string();
+            let iterations = scp.iterations;
+            return (Core::Failure { status, iterations }, scp.lambda);
+        }
+        match scp.iterate(&mut socp) {
+            Flow::Continue => {}
+            Flow::Stop(core) => return (core, scp.lambda),
+            Flow::Collapsed => {
+                collapsed = true;
+                break;
+            }
         }
     }
-    // Out of budget, or the trust region collapsed: the instance is decided all the same when
-    // the current iterate's own prediction is feasible (the SCP creeps along a curved valley
-    // of the cost, its steps limited by the linearization error, with every constraint met).
-    if let Some(sol) = feasible_iterate(p, &model, &us, iterations, tol_defect) {
-        return (Core::Feasible(sol), lambda);
-    }
-    let status = if collapsed {
-        "ScpTrustRegionCollapsed"
-    } else {
-        "ScpMaxIterations"
-    };
-    let core = stall(
-        &Stall {
-            p,
-            model: &model,
-            lay: &lay,
-            lins: &lins,
-            us: &us,
-            xs: &xs,
-            defect,
-            full: (du_full, 2.0 * sc),
-            lambda_max,
-            tol_slack,
-            iterations,
-        },
-        &mut socp,
-        status,
-    );
-    (core, lambda)
+    let core = scp.out_of_budget(&mut socp, collapsed);
+    (core, scp.lambda)
 }
 
 /// The iterate `us` as an unconverged solution, if its nonlinear prediction meets every
