@@ -160,6 +160,14 @@ pub fn binding_text(b: &Binding) -> String {
 /// snapshots).
 pub fn report_text(p: &Problem, o: &Outcome) -> String {
     let mut s = String::new();
+    instance_text(&mut s, p);
+    constraints_text(&mut s, p);
+    outcome_text(&mut s, p, o);
+    s
+}
+
+/// The instance's header: transition, horizon, states, the SOCP's size, cost weights.
+fn instance_text(s: &mut String, p: &Problem) {
     let _ = writeln!(
         s,
         "ROCP agent {} transition {} -> {} {} (direction {}), sample z = {} of m = {}",
@@ -208,6 +216,16 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
         v2(p.r),
         v2(p.p)
     );
+}
+
+/// The constraints: input bound, corridor, connectivity, terminal set, tightening.
+fn constraints_text(s: &mut String, p: &Problem) {
+    let inner = if p.midpoints {
+        super::discretize::INNER
+    } else {
+        0
+    };
+    let lay = super::socp::Layout::new(p.horizon, inner, super::socp::active_links(p));
     let _ = writeln!(s, "  constraints:");
     let _ = writeln!(s, "    input: |u| <= {}", sig(p.umax, 4));
     let _ = writeln!(
@@ -262,6 +280,11 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
             );
         }
     }
+}
+
+/// The outcome: cost and trajectory, the infeasibility's evidence and binding constraint, or
+/// the solver failure.
+fn outcome_text(s: &mut String, p: &Problem, o: &Outcome) {
     match o {
         Outcome::Feasible(sol) => {
             let _ = writeln!(
@@ -316,7 +339,6 @@ pub fn report_text(p: &Problem, o: &Outcome) -> String {
             );
         }
     }
-    s
 }
 
 /// The complete instance as JSON (schema `mitlc.rocp.v1`, `docs/rocp-json.md`).
@@ -461,35 +483,7 @@ pub fn explain_infeasible(
             distance,
             radius,
             sample,
-        } => {
-            let j = ag.neighbours.get(*slot).copied();
-            let mut d = Diagnostic::error(
-                "E0542",
-                format!("{tr}: connectivity with a neighbour would break"),
-            )
-            .at(ag.sensing_span, format!("sensing radius {} here", sig(ag.sensing, 4)));
-            d = if inf.evidence == Evidence::EmptySet {
-                d.with_note(format!(
-                    "the terminal set of the target cell lies at least {} from the neighbour, beyond the radius {}",
-                    sig(*distance, 4),
-                    sig(*radius, 4)
-                ))
-            } else {
-                d.with_note(format!(
-                    "the closest trajectory found is {} from the neighbour at t = {}, the radius is {}",
-                    sig(*distance, 4),
-                    sig(*sample as f64 * p.h, 4),
-                    sig(*radius, 4)
-                ))
-                .with_note("without the connectivity constraint the transition is feasible")
-            };
-            if let Some(aj) = j.and_then(|j| model.agents.get(j)) {
-                d = d
-                    .with_label(aj.start_span, format!("neighbour `{}`", aj.name))
-                    .with_label(aj.sensing_span, format!("`{}` senses {}", aj.name, sig(aj.sensing, 4)));
-            }
-            d.with_help("raise the sensing radii, or plan the neighbour to move along")
-        }
+        } => connectivity_diagnostic(model, ag, p, inf, &tr, *slot, (*distance, *radius, *sample)),
         Binding::Terminal { distance, eps } => Diagnostic::error(
             "E0543",
             format!("{tr}: the terminal set is not reached"),
@@ -510,41 +504,7 @@ pub fn explain_infeasible(
             at,
             margin,
             constraint,
-        } => {
-            let (what, span, label) = match constraint {
-                Tightened::Terminal => (
-                    format!("the terminal radius ε = {}", sig(*margin, 4)),
-                    setting_span(&c.terminal, ag.name_span),
-                    format!("ε = {}", sig(p.eps, 4)),
-                ),
-                Tightened::Corridor => (
-                    format!("the corridor's inscribed radius {}", sig(*margin, 4)),
-                    model.workspace.hex_side_span,
-                    format!("R = {}", sig(p.side, 4)),
-                ),
-                Tightened::Connectivity { .. } => (
-                    format!("the connectivity radius {}", sig(*margin, 4)),
-                    ag.sensing_span,
-                    format!("sensing radius {}", sig(ag.sensing, 4)),
-                ),
-            };
-            let name = if matches!(constraint, Tightened::Connectivity { .. }) {
-                "ρ_c".to_string()
-            } else {
-                format!("ρ({})", sig(*at, 4))
-            };
-            let verb = if rho >= margin { "exceeds" } else { "leaves no feasible input against" };
-            let mut d = Diagnostic::error(
-                "E0544",
-                format!("{tr}: robust tightening {name} = {} {verb} {what}", sig(*rho, 4)),
-            )
-            .at(span, label);
-            if let Some(sp) = c.robustness.span {
-                d = d.with_label(sp, "robustness = lipschitz (Lemma 2)");
-            }
-            d.with_note("with `robustness = nominal` (ρ ≡ 0) nothing is tightened; the Lipschitz bound of Lemma 2 is very conservative (docs/semantics.md §6)")
-                .with_help("use `robustness = nominal` (soundness then comes from closed-loop validation), or shorten `sample`")
-        }
+        } => tightening_diagnostic(model, ag, p, &tr, (*rho, *at, *margin), constraint),
     };
     d.with_note(match inf.evidence {
         Evidence::EmptySet => {
@@ -558,6 +518,104 @@ pub fn explain_infeasible(
             sig(inf.slack, 4)
         ),
     })
+}
+
+/// E0542: connectivity with the neighbour in `slot` would break (`distance` from it at
+/// `sample`, against `radius`).
+fn connectivity_diagnostic(
+    model: &Model,
+    ag: &crate::model::Agent,
+    p: &Problem,
+    inf: &Infeasibility,
+    tr: &str,
+    slot: usize,
+    (distance, radius, sample): (f64, f64, usize),
+) -> Diagnostic {
+    let j = ag.neighbours.get(slot).copied();
+    let mut d = Diagnostic::error(
+        "E0542",
+        format!("{tr}: connectivity with a neighbour would break"),
+    )
+    .at(
+        ag.sensing_span,
+        format!("sensing radius {} here", sig(ag.sensing, 4)),
+    );
+    d = if inf.evidence == Evidence::EmptySet {
+        d.with_note(format!(
+                    "the terminal set of the target cell lies at least {} from the neighbour, beyond the radius {}",
+                    sig(distance, 4),
+                    sig(radius, 4)
+                ))
+    } else {
+        d.with_note(format!(
+            "the closest trajectory found is {} from the neighbour at t = {}, the radius is {}",
+            sig(distance, 4),
+            sig(sample as f64 * p.h, 4),
+            sig(radius, 4)
+        ))
+        .with_note("without the connectivity constraint the transition is feasible")
+    };
+    if let Some(aj) = j.and_then(|j| model.agents.get(j)) {
+        d = d
+            .with_label(aj.start_span, format!("neighbour `{}`", aj.name))
+            .with_label(
+                aj.sensing_span,
+                format!("`{}` senses {}", aj.name, sig(aj.sensing, 4)),
+            );
+    }
+    d.with_help("raise the sensing radii, or plan the neighbour to move along")
+}
+
+/// E0544: the robust tightening `rho` (at time `at`) leaves nothing of `margin`.
+fn tightening_diagnostic(
+    model: &Model,
+    ag: &crate::model::Agent,
+    p: &Problem,
+    tr: &str,
+    (rho, at, margin): (f64, f64, f64),
+    constraint: &Tightened,
+) -> Diagnostic {
+    let c = &ag.controller;
+    let (what, span, label) = match constraint {
+        Tightened::Terminal => (
+            format!("the terminal radius ε = {}", sig(margin, 4)),
+            setting_span(&c.terminal, ag.name_span),
+            format!("ε = {}", sig(p.eps, 4)),
+        ),
+        Tightened::Corridor => (
+            format!("the corridor's inscribed radius {}", sig(margin, 4)),
+            model.workspace.hex_side_span,
+            format!("R = {}", sig(p.side, 4)),
+        ),
+        Tightened::Connectivity { .. } => (
+            format!("the connectivity radius {}", sig(margin, 4)),
+            ag.sensing_span,
+            format!("sensing radius {}", sig(ag.sensing, 4)),
+        ),
+    };
+    let name = if matches!(constraint, Tightened::Connectivity { .. }) {
+        "ρ_c".to_string()
+    } else {
+        format!("ρ({})", sig(at, 4))
+    };
+    let verb = if rho >= margin {
+        "exceeds"
+    } else {
+        "leaves no feasible input against"
+    };
+    let mut d = Diagnostic::error(
+        "E0544",
+        format!(
+            "{tr}: robust tightening {name} = {} {verb} {what}",
+            sig(rho, 4)
+        ),
+    )
+    .at(span, label);
+    if let Some(sp) = c.robustness.span {
+        d = d.with_label(sp, "robustness = lipschitz (Lemma 2)");
+    }
+    d.with_note("with `robustness = nominal` (ρ ≡ 0) nothing is tightened; the Lipschitz bound of Lemma 2 is very conservative (docs/semantics.md §6)")
+                .with_help("use `robustness = nominal` (soundness then comes from closed-loop validation), or shorten `sample`")
 }
 
 /// A diagnostic for a solver failure (never an infeasibility claim).

@@ -1411,85 +1411,125 @@ fn feasible(p: &Problem, f: &dyn Coupling, warm: &[[f64; 2]]) -> Option<Solution
     }
 }
 
-/// Deletion-based identification of the binding constraint (see `docs/rocp.md`).
+/// Deletion-based identification of the binding constraint (see `docs/rocp.md`): the
+/// tightening, then single relaxations of the corridor and of connectivity, then the input
+/// bound; the terminal set when none of them makes the problem feasible.
 fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
     let model = Discrete::new(p, f);
     let last_x = model.rollout(last_u);
-    let robust = p.rho.iter().any(|r| *r > 0.0) || p.rho_c > 0.0;
+    let terminal = || Binding::Terminal {
+        distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
+        eps: p.terminal_radius(),
+    };
     // 1. Is it the tightening?
-    if robust {
-        let mut nominal = p.clone();
-        nominal.rho.iter_mut().for_each(|r| *r = 0.0);
-        nominal.rho_c = 0.0;
-        if feasible(&nominal, f, last_u).is_some() {
-            let rc = chebyshev(&p.corridor.halfplanes).map_or(f64::INFINITY, |c| c.1);
-            let mut corr = p.clone();
-            let keep = p.rho[p.horizon];
-            corr.rho.iter_mut().for_each(|r| *r = 0.0);
-            corr.rho[p.horizon] = keep;
-            let (k, rmax) = p
-                .rho
-                .iter()
-                .enumerate()
-                .skip(1)
-                .fold((0, 0.0), |b, (k, r)| if *r > b.1 { (k, *r) } else { b });
-            if p.rho[1..].iter().any(|r| *r > 0.0) && feasible(&corr, f, last_u).is_some() {
-                return Binding::RobustTightening {
-                    rho: rmax,
-                    at: k as f64 * p.h,
-                    margin: rc,
-                    constraint: Tightened::Corridor,
-                };
-            }
-            let mut conn = p.clone();
-            conn.rho_c = 0.0;
-            if p.rho_c > 0.0 && !p.links.is_empty() && feasible(&conn, f, last_u).is_some() {
-                let (slot, radius) = connectivity_worst(p);
-                return Binding::RobustTightening {
-                    rho: p.rho_c,
-                    at: 0.0,
-                    margin: radius,
-                    constraint: Tightened::Connectivity { slot },
-                };
-            }
-            return Binding::RobustTightening {
-                rho: p.rho[p.horizon],
-                at: p.t_z(),
-                margin: p.eps,
-                constraint: Tightened::Terminal,
-            };
-        }
+    if let Some(b) = tightening_binding(p, f, last_u) {
+        return b;
     }
     // 2. Single relaxations of the (tightened) problem, in a fixed order.
+    if let Some(b) = relaxed_binding(p, f, &model, last_u, &last_x) {
+        return b;
+    }
+    // 3. Input bound: a much larger bound, then bisection.
+    input_binding(p, f, last_u, &last_x).unwrap_or_else(terminal)
+}
+
+/// The tightening binds when the nominal problem is feasible: which of its parts (the
+/// corridor's, connectivity's, else the terminal set's).
+fn tightening_binding(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Option<Binding> {
+    let robust = p.rho.iter().any(|r| *r > 0.0) || p.rho_c > 0.0;
+    if !robust {
+        return None;
+    }
+    let mut nominal = p.clone();
+    nominal.rho.iter_mut().for_each(|r| *r = 0.0);
+    nominal.rho_c = 0.0;
+    feasible(&nominal, f, last_u)?;
+    let rc = chebyshev(&p.corridor.halfplanes).map_or(f64::INFINITY, |c| c.1);
+    let mut corr = p.clone();
+    let keep = p.rho[p.horizon];
+    corr.rho.iter_mut().for_each(|r| *r = 0.0);
+    corr.rho[p.horizon] = keep;
+    let (k, rmax) = p
+        .rho
+        .iter()
+        .enumerate()
+        .skip(1)
+        .fold((0, 0.0), |b, (k, r)| if *r > b.1 { (k, *r) } else { b });
+    if p.rho[1..].iter().any(|r| *r > 0.0) && feasible(&corr, f, last_u).is_some() {
+        return Some(Binding::RobustTightening {
+            rho: rmax,
+            at: k as f64 * p.h,
+            margin: rc,
+            constraint: Tightened::Corridor,
+        });
+    }
+    let mut conn = p.clone();
+    conn.rho_c = 0.0;
+    if p.rho_c > 0.0 && !p.links.is_empty() && feasible(&conn, f, last_u).is_some() {
+        let (slot, radius) = connectivity_worst(p);
+        return Some(Binding::RobustTightening {
+            rho: p.rho_c,
+            at: 0.0,
+            margin: radius,
+            constraint: Tightened::Connectivity { slot },
+        });
+    }
+    Some(Binding::RobustTightening {
+        rho: p.rho[p.horizon],
+        at: p.t_z(),
+        margin: p.eps,
+        constraint: Tightened::Terminal,
+    })
+}
+
+/// The corridor, or connectivity, binds when the problem without it is feasible.
+fn relaxed_binding(
+    p: &Problem,
+    f: &dyn Coupling,
+    model: &Discrete,
+    last_u: &[[f64; 2]],
+    last_x: &[[f64; 2]],
+) -> Option<Binding> {
     let mut no_corr = p.clone();
     no_corr.corridor.halfplanes.clear();
     no_corr.midpoints = false;
     if !p.corridor.halfplanes.is_empty() {
         if let Some(s) = feasible(&no_corr, f, last_u) {
-            let (mut side, mut margin, mut at) = corridor_worst(p, &model, last_u);
+            let (mut side, mut margin, mut at) = corridor_worst(p, model, last_u);
             if margin >= 0.0 {
-                (side, margin, at) = corridor_worst(p, &model, &s.inputs);
+                (side, margin, at) = corridor_worst(p, model, &s.inputs);
             }
-            return Binding::Corridor { side, margin, at };
+            return Some(Binding::Corridor { side, margin, at });
         }
     }
     if !p.links.is_empty() {
         let mut no_conn = p.clone();
         no_conn.links.clear();
         if let Some(s) = feasible(&no_conn, f, last_u) {
-            let mut w = connectivity_violation(p, &last_x);
+            let mut w = connectivity_violation(p, last_x);
             if w.1 <= w.2 {
                 w = connectivity_violation(p, &s.states);
             }
-            return Binding::Connectivity {
+            return Some(Binding::Connectivity {
                 slot: w.0,
                 distance: w.1,
                 radius: w.2,
                 sample: w.3,
-            };
+            });
         }
     }
-    // Input bound: a much larger bound, then bisection.
+    None
+}
+
+/// The input bound binds when a much larger bound makes the problem feasible: the bound
+/// needed, bisected on decided cold solves (or, when only the warm relaxation finds the large
+/// bound feasible, on warm ones).
+fn input_binding(
+    p: &Problem,
+    f: &dyn Coupling,
+    last_u: &[[f64; 2]],
+    last_x: &[[f64; 2]],
+) -> Option<Binding> {
     let reach = dist(p.x0, p.x_des) + p.side;
     let drift = last_x
         .iter()
@@ -1498,10 +1538,7 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
         .fold(0.0, f64::max);
     let big = 100.0 * (p.umax + reach / p.t_z() + drift);
     if !big.is_finite() {
-        return Binding::Terminal {
-            distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
-            eps: p.terminal_radius(),
-        };
+        return None;
     }
     let with_umax = |u: f64| {
         let mut q = p.clone();
@@ -1531,37 +1568,32 @@ fn diagnose(p: &Problem, f: &dyn Coupling, last_u: &[[f64; 2]]) -> Binding {
         let mut x = round_up_sig(hi, 4);
         for _ in 0..20 {
             if cold(&with_umax(x)) {
-                return Binding::InputBound {
+                return Some(Binding::InputBound {
                     needed: x,
                     umax: p.umax,
-                };
+                });
             }
             x = round_up_sig(x * (1.0 + 1e-9) + ulp_sig(x, 4) * 0.5, 4);
         }
-        return Binding::InputBound {
+        return Some(Binding::InputBound {
             needed: hi,
             umax: p.umax,
-        };
-    }
-    if let Some(mut best) = feasible(&with_umax(big), f, last_u) {
-        let hi = bisect(p.umax, big, 1e-4, |u| {
-            match feasible(&with_umax(u), f, &best.inputs) {
-                Some(s) => {
-                    best = s;
-                    true
-                }
-                None => false,
-            }
         });
-        return Binding::InputBound {
-            needed: hi,
-            umax: p.umax,
-        };
     }
-    Binding::Terminal {
-        distance: last_x.last().map_or(f64::NAN, |x| dist(*x, p.x_des)),
-        eps: p.terminal_radius(),
-    }
+    let mut best = feasible(&with_umax(big), f, last_u)?;
+    let hi = bisect(p.umax, big, 1e-4, |u| {
+        match feasible(&with_umax(u), f, &best.inputs) {
+            Some(s) => {
+                best = s;
+                true
+            }
+            None => false,
+        }
+    });
+    Some(Binding::InputBound {
+        needed: hi,
+        umax: p.umax,
+    })
 }
 
 /// Bisection of a threshold between `lo` (infeasible) and `hi` (feasible) to the relative
