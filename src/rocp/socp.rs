@@ -92,79 +92,135 @@ pub fn assemble(
     xbar: &[[f64; 2]],
     delta: (f64, f64),
 ) -> Data {
-    let (du, dx) = delta;
+    let mut rows = Rows {
+        trip: Vec::with_capacity(32 * lay.n),
+        b: Vec::new(),
+        row: 0,
+        cones: Vec::new(),
+    };
+    dynamics_rows(&mut rows, p, lay, lin);
+    let n_eq = rows.row;
+    trust_region_rows(&mut rows, lay, ubar, xbar, delta);
+    sign_rows(&mut rows, lay);
+    corridor_rows(&mut rows, p, lay);
+    let inner_row = rows.row;
+    inner_rows(&mut rows, p, lay, lin);
+    let n_nn = rows.row - n_eq;
+    rows.cones.push(SupportedConeT::ZeroConeT(n_eq));
+    rows.cones.push(SupportedConeT::NonnegativeConeT(n_nn));
+    cone_rows(&mut rows, p, lay);
+    Data {
+        trip: rows.trip,
+        b: rows.b,
+        cones: rows.cones,
+        nrows: rows.row,
+        inner_row,
+    }
+}
+
+/// The rows under construction: triplets, right-hand sides, the next row, the cones.
+struct Rows {
+    trip: Vec<(usize, usize, f64)>,
+    b: Vec<f64>,
+    row: usize,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+/// 1. Zero cone: the linearized dynamics `x_{k+1} = A_k x_k + B_k u_k + c_k + s⁺_k − s⁻_k`.
+fn dynamics_rows(rows: &mut Rows, p: &Problem, lay: &Layout, lin: &[Lin]) {
     let n = lay.n;
-    let mut trip = Vec::with_capacity(32 * n);
-    let mut b = Vec::new();
-    let mut row = 0usize;
     // 1. dynamics
     for k in 0..n {
         let l = &lin[k];
         for r in 0..2 {
-            trip.push((row, lay.x(k + 1, r), 1.0));
+            rows.trip.push((rows.row, lay.x(k + 1, r), 1.0));
             let mut rhs = l.c[r];
             for c in 0..2 {
                 if k >= 1 {
-                    trip.push((row, lay.x(k, c), -l.a[r][c]));
+                    rows.trip.push((rows.row, lay.x(k, c), -l.a[r][c]));
                 } else {
                     rhs += l.a[r][c] * p.x0[c];
                 }
-                trip.push((row, lay.u(k, c), -l.b[r][c]));
+                rows.trip.push((rows.row, lay.u(k, c), -l.b[r][c]));
             }
-            trip.push((row, lay.sp(k, r), -1.0));
-            trip.push((row, lay.sn(k, r), 1.0));
-            b.push(rhs);
-            row += 1;
+            rows.trip.push((rows.row, lay.sp(k, r), -1.0));
+            rows.trip.push((rows.row, lay.sn(k, r), 1.0));
+            rows.b.push(rhs);
+            rows.row += 1;
         }
     }
-    let n_eq = row;
+}
+
+/// 2. Nonnegative orthant: the trust region `|u_k − ū_k|_∞ ≤ Δ_u`, `|x_k − x̄_k|_∞ ≤ Δ_x + w_k`.
+fn trust_region_rows(
+    rows: &mut Rows,
+    lay: &Layout,
+    ubar: &[[f64; 2]],
+    xbar: &[[f64; 2]],
+    (du, dx): (f64, f64),
+) {
+    let n = lay.n;
     // 2. nonnegative orthant
     for k in 0..n {
         for c in 0..2 {
-            trip.push((row, lay.u(k, c), 1.0));
-            b.push(ubar[k][c] + du);
-            row += 1;
-            trip.push((row, lay.u(k, c), -1.0));
-            b.push(du - ubar[k][c]);
-            row += 1;
+            rows.trip.push((rows.row, lay.u(k, c), 1.0));
+            rows.b.push(ubar[k][c] + du);
+            rows.row += 1;
+            rows.trip.push((rows.row, lay.u(k, c), -1.0));
+            rows.b.push(du - ubar[k][c]);
+            rows.row += 1;
         }
     }
     for k in 1..=n {
         for c in 0..2 {
-            trip.push((row, lay.x(k, c), 1.0));
-            trip.push((row, lay.w(k - 1), -1.0));
-            b.push(xbar[k][c] + dx);
-            row += 1;
-            trip.push((row, lay.x(k, c), -1.0));
-            trip.push((row, lay.w(k - 1), -1.0));
-            b.push(dx - xbar[k][c]);
-            row += 1;
+            rows.trip.push((rows.row, lay.x(k, c), 1.0));
+            rows.trip.push((rows.row, lay.w(k - 1), -1.0));
+            rows.b.push(xbar[k][c] + dx);
+            rows.row += 1;
+            rows.trip.push((rows.row, lay.x(k, c), -1.0));
+            rows.trip.push((rows.row, lay.w(k - 1), -1.0));
+            rows.b.push(dx - xbar[k][c]);
+            rows.row += 1;
         }
     }
+}
+
+/// `w ≥ 0`, `s⁺ ≥ 0`, `s⁻ ≥ 0`.
+fn sign_rows(rows: &mut Rows, lay: &Layout) {
+    let n = lay.n;
     for k in 0..n {
-        trip.push((row, lay.w(k), -1.0));
-        b.push(0.0);
-        row += 1;
+        rows.trip.push((rows.row, lay.w(k), -1.0));
+        rows.b.push(0.0);
+        rows.row += 1;
     }
     for k in 0..n {
         for c in 0..2 {
-            trip.push((row, lay.sp(k, c), -1.0));
-            b.push(0.0);
-            row += 1;
-            trip.push((row, lay.sn(k, c), -1.0));
-            b.push(0.0);
-            row += 1;
+            rows.trip.push((rows.row, lay.sp(k, c), -1.0));
+            rows.b.push(0.0);
+            rows.row += 1;
+            rows.trip.push((rows.row, lay.sn(k, c), -1.0));
+            rows.b.push(0.0);
+            rows.row += 1;
         }
     }
+}
+
+/// The corridor at the samples, `a·x_k ≤ b − ρ(k)` (k = 1..N).
+fn corridor_rows(rows: &mut Rows, p: &Problem, lay: &Layout) {
+    let n = lay.n;
     for k in 1..=n {
         for hp in &p.corridor.halfplanes {
-            trip.push((row, lay.x(k, 0), hp.a[0]));
-            trip.push((row, lay.x(k, 1), hp.a[1]));
-            b.push(p.corridor_rhs(hp.b, k));
-            row += 1;
+            rows.trip.push((rows.row, lay.x(k, 0), hp.a[0]));
+            rows.trip.push((rows.row, lay.x(k, 1), hp.a[1]));
+            rows.b.push(p.corridor_rhs(hp.b, k));
+            rows.row += 1;
         }
     }
-    let inner_row = row;
+}
+
+/// The corridor at the linearized interior points of every period, `a·x_{k+j/S} − σ_k ≤ b − ρ(k+1)`, and `σ ≥ 0`.
+fn inner_rows(rows: &mut Rows, p: &Problem, lay: &Layout, lin: &[Lin]) {
+    let n = lay.n;
     if lay.mid {
         for k in 0..n {
             let l = &lin[k];
@@ -182,65 +238,57 @@ pub fn assemble(
                     let mut rhs = p.corridor_rhs(hp.b, k + 1) - (hp.a[0] * cm[0] + hp.a[1] * cm[1]);
                     for c in 0..2 {
                         if k >= 1 {
-                            trip.push((row, lay.x(k, c), ax[c]));
+                            rows.trip.push((rows.row, lay.x(k, c), ax[c]));
                         } else {
                             rhs -= ax[c] * p.x0[c];
                         }
-                        trip.push((row, lay.u(k, c), bu[c]));
+                        rows.trip.push((rows.row, lay.u(k, c), bu[c]));
                     }
-                    trip.push((row, lay.sig(k), -1.0));
-                    b.push(rhs);
-                    row += 1;
+                    rows.trip.push((rows.row, lay.sig(k), -1.0));
+                    rows.b.push(rhs);
+                    rows.row += 1;
                 }
             }
         }
         for k in 0..n {
-            trip.push((row, lay.sig(k), -1.0));
-            b.push(0.0);
-            row += 1;
+            rows.trip.push((rows.row, lay.sig(k), -1.0));
+            rows.b.push(0.0);
+            rows.row += 1;
         }
     }
-    let n_nn = row - n_eq;
-    // 3. second-order cones
-    let mut cones = vec![
-        SupportedConeT::ZeroConeT(n_eq),
-        SupportedConeT::NonnegativeConeT(n_nn),
-    ];
+}
+
+/// 3. Second-order cones: the input ball, the connectivity links the SOCP carries, the terminal ball.
+fn cone_rows(rows: &mut Rows, p: &Problem, lay: &Layout) {
+    let n = lay.n;
     for k in 0..n {
-        b.push(p.umax);
+        rows.b.push(p.umax);
         for c in 0..2 {
-            trip.push((row + 1 + c, lay.u(k, c), -1.0));
-            b.push(0.0);
+            rows.trip.push((rows.row + 1 + c, lay.u(k, c), -1.0));
+            rows.b.push(0.0);
         }
-        row += 3;
-        cones.push(SupportedConeT::SecondOrderConeT(3));
+        rows.row += 3;
+        rows.cones.push(SupportedConeT::SecondOrderConeT(3));
     }
     for k in 1..=n {
         for l in lay.links.iter().filter_map(|&i| p.links.get(i)) {
             let xj = p.nbr_pos[l.slot];
-            b.push(p.link_radius(l.radius));
+            rows.b.push(p.link_radius(l.radius));
             for c in 0..2 {
-                trip.push((row + 1 + c, lay.x(k, c), -1.0));
-                b.push(-xj[c]);
+                rows.trip.push((rows.row + 1 + c, lay.x(k, c), -1.0));
+                rows.b.push(-xj[c]);
             }
-            row += 3;
-            cones.push(SupportedConeT::SecondOrderConeT(3));
+            rows.row += 3;
+            rows.cones.push(SupportedConeT::SecondOrderConeT(3));
         }
     }
-    b.push(p.terminal_radius());
+    rows.b.push(p.terminal_radius());
     for c in 0..2 {
-        trip.push((row + 1 + c, lay.x(n, c), -1.0));
-        b.push(-p.x_des[c]);
+        rows.trip.push((rows.row + 1 + c, lay.x(n, c), -1.0));
+        rows.b.push(-p.x_des[c]);
     }
-    row += 3;
-    cones.push(SupportedConeT::SecondOrderConeT(3));
-    Data {
-        trip,
-        b,
-        cones,
-        nrows: row,
-        inner_row,
-    }
+    rows.row += 3;
+    rows.cones.push(SupportedConeT::SecondOrderConeT(3));
 }
 
 /// The vertices of a bounded polygon `{a_i·x ≤ b_i}`.
