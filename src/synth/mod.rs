@@ -139,6 +139,81 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
 
     // 1. Automata.
     let t0 = Instant::now();
+    let tbas = lower_model_tasks(model, &limits, t_start, &mut stats);
+    timings.tba = t0.elapsed().as_secs_f64();
+    let tbas = match tbas {
+        Ok(t) => t,
+        Err(diags) => return err(diags, stats, timings),
+    };
+
+    // 2. Dynamics.
+    let t0 = Instant::now();
+    let compiled = compile_dynamics(model);
+    timings.compile = t0.elapsed().as_secs_f64();
+    let compiled = match compiled {
+        Ok(c) => c,
+        Err(diags) => return err(diags, stats, timings),
+    };
+    let couplings: Vec<&dyn Coupling> = compiled.iter().map(|c| c as &dyn Coupling).collect();
+
+    // 3-5. Search the optimistic abstraction, decide the candidate's transitions by the ROCP,
+    // refine, validate, repeat.
+    let oracle = RocpOracle::new(model, &compiled);
+    let optimistic = OptimisticOracle { model };
+    let screened = ScreenedOracle {
+        rocp: &oracle,
+        deadline: run_deadline(t_start, &limits),
+    };
+    let mut abs = Abstraction::new(search_oracle(&limits, &optimistic, &screened), &model.grid);
+    let retries = opts
+        .max_validation_retries
+        .unwrap_or(model.limits.max_validation_retries.value);
+    let controller = RocpController::new(model, &compiled).with_oracle(&oracle);
+    // The automata and relaxed products, built once.
+    let mut cache = search::SearchCache::new(automata(model, &tbas));
+    let mut rounds = Rounds {
+        model,
+        limits,
+        t_start,
+        progress,
+        oracle: &oracle,
+        controller: &controller,
+        couplings: &couplings,
+        retries,
+        stats,
+        decided: BTreeMap::new(),
+        invalidated: Vec::new(),
+        t_search: 0.0,
+        t_valid: 0.0,
+    };
+    let outcome = rounds.run(&mut abs, &mut cache);
+    timings.search = rounds.t_search;
+    timings.validation = rounds.t_valid;
+    timings.total = t_start.elapsed().as_secs_f64();
+    SynthResult {
+        outcome,
+        decided: rounds.decided,
+        stats: rounds.stats,
+        timings,
+        limits,
+    }
+}
+
+/// The end of the run's time: `max_seconds` after its start (`None` if out of range).
+fn run_deadline(t_start: Instant, limits: &SearchLimits) -> Option<Instant> {
+    t_start.checked_add(std::time::Duration::from_secs_f64(
+        limits.max_seconds.clamp(0.0, 1e9),
+    ))
+}
+
+/// Step 1: the model's tasks lowered to their TBAs (`None` for an agent without a task), their
+/// sizes counted in `stats`; every task is lowered, and all their diagnostics are returned.
+fn lower_model_tasks(
+    model: &Model,
+    limits: &SearchLimits,
+    t_start: Instant,
+    stats: &mut SynthStats,
+) -> Result<Vec<Option<Tba>>, Vec<Diagnostic>> {
     let tba_limits = TbaLimits {
         max_locations: model.limits.max_tba_locations.value,
         max_formula_size: model.limits.max_formula_size.value,
@@ -165,14 +240,18 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
             }
         }
     }
-    timings.tba = t0.elapsed().as_secs_f64();
-    if !diags.is_empty() {
-        return err(diags, stats, timings);
+    if diags.is_empty() {
+        Ok(tbas)
+    } else {
+        Err(diags)
     }
+}
 
-    // 2. Dynamics.
-    let t0 = Instant::now();
+/// Step 2: each agent's coupling term compiled to its tape; a diagnostic (E0650) for each one
+/// that cannot be.
+fn compile_dynamics(model: &Model) -> Result<Vec<Compiled>, Vec<Diagnostic>> {
     let mut compiled = Vec::with_capacity(model.agents.len());
+    let mut diags = Vec::new();
     for ag in &model.agents {
         match Compiled::try_new(&ag.dynamics.coupling, ag.neighbours.len()) {
             Ok(c) => compiled.push(c),
@@ -188,42 +267,92 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
             ),
         }
     }
-    timings.compile = t0.elapsed().as_secs_f64();
-    if !diags.is_empty() {
-        return err(diags, stats, timings);
+    if diags.is_empty() {
+        Ok(compiled)
+    } else {
+        Err(diags)
     }
-    let couplings: Vec<&dyn Coupling> = compiled.iter().map(|c| c as &dyn Coupling).collect();
+}
 
-    // 3-5. Search the optimistic abstraction, decide the candidate's transitions by the ROCP,
-    // refine, validate, repeat.
-    let oracle = RocpOracle::new(model, &compiled);
-    let mut decided: BTreeMap<TransitionKey, TransitionResult> = BTreeMap::new();
-    let optimistic = OptimisticOracle { model };
-    let screened = ScreenedOracle {
-        rocp: &oracle,
-        deadline: t_start.checked_add(std::time::Duration::from_secs_f64(
-            limits.max_seconds.clamp(0.0, 1e9),
-        )),
-    };
-    let mut abs = Abstraction::new(search_oracle(&limits, &optimistic, &screened), &model.grid);
-    let retries = opts
-        .max_validation_retries
-        .unwrap_or(model.limits.max_validation_retries.value);
-    let controller = RocpController::new(model, &compiled).with_oracle(&oracle);
-    let mut invalidated: Vec<Invalidated> = Vec::new();
-    let mut t_search = 0.0;
-    let mut t_valid = 0.0;
-    // The automata and relaxed products, built once; the last candidate, which the next
-    // round's decomposed search repairs.
-    let mut cache = search::SearchCache::new(automata(model, &tbas));
-    let mut hint: Option<search::PlanHint> = None;
-    let outcome = loop {
-        progress.stage(Stage::Search);
+/// How one round of search and ROCP decisions (steps 3–4) ended.
+enum Round {
+    /// A transition of the candidate is blocked: search again, from this candidate.
+    Refined(search::PlanHint),
+    /// Every transition of the candidate is enabled: execute it.
+    Candidate(Box<Plan>),
+    /// The run is over.
+    End(Box<SynthOutcome>),
+}
+
+/// The rounds of steps 3–5: what is fixed for the run, and what the rounds accumulate.
+struct Rounds<'r, 'm> {
+    model: &'m Model,
+    /// The limits of the whole run.
+    limits: SearchLimits,
+    t_start: Instant,
+    progress: &'r dyn Progress,
+    oracle: &'r RocpOracle<'m>,
+    controller: &'r RocpController<'m>,
+    couplings: &'r [&'r dyn Coupling],
+    /// The most closed-loop validations that may fail.
+    retries: u32,
+    stats: SynthStats,
+    decided: BTreeMap<TransitionKey, TransitionResult>,
+    invalidated: Vec<Invalidated>,
+    t_search: f64,
+    t_valid: f64,
+}
+
+impl<'m> Rounds<'_, 'm> {
+    /// Searches, decides, refines and validates until a plan is validated or the run ends.
+    fn run(
+        &mut self,
+        abs: &mut Abstraction<'_>,
+        cache: &mut search::SearchCache<'m>,
+    ) -> SynthOutcome {
+        // The last candidate, which the next round's decomposed search repairs.
+        let mut hint: Option<search::PlanHint> = None;
+        loop {
+            let plan = match self.search_and_decide(abs, cache, hint.as_ref()) {
+                Round::Refined(h) => {
+                    hint = Some(h);
+                    continue;
+                }
+                Round::Candidate(plan) => plan,
+                Round::End(outcome) => return *outcome,
+            };
+            let v = match self.execute(&plan) {
+                Ok(v) => v,
+                Err(d) => return SynthOutcome::Limit { diagnostic: *d },
+            };
+            if v.passed() {
+                return self.validated(plan, v);
+            }
+            self.stats.validation_failures += 1;
+            hint = Some(plan.hint.clone());
+            if let Some(outcome) = self.block_failure(abs, &v) {
+                return outcome;
+            }
+        }
+    }
+
+    /// Steps 3–4: one search of the optimistic abstraction within what is left of the limits,
+    /// then the candidate's transitions decided by the ROCP.
+    fn search_and_decide(
+        &mut self,
+        abs: &mut Abstraction<'_>,
+        cache: &mut search::SearchCache<'m>,
+        hint: Option<&search::PlanHint>,
+    ) -> Round {
+        let model = self.model;
+        let limits = &self.limits;
+        let stats = &mut self.stats;
+        self.progress.stage(Stage::Search);
         stats.rounds += 1;
         // What is left of the limits after the earlier rounds.
         let round_limits = SearchLimits {
             max_states: limits.max_states.saturating_sub(stats.product_states),
-            max_seconds: limits.max_seconds - t_start.elapsed().as_secs_f64(),
+            max_seconds: limits.max_seconds - self.t_start.elapsed().as_secs_f64(),
             strategy: limits.strategy,
             max_memory: limits.max_memory,
         };
@@ -234,39 +363,32 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
                 explored: stats.product_states,
             })
         } else {
-            search::search_cached(
-                model,
-                &mut cache,
-                &mut abs,
-                &round_limits,
-                None,
-                hint.as_ref(),
-            )
+            search::search_cached(model, cache, abs, &round_limits, None, hint)
         };
         let found = match found {
             Ok(f) => f,
             Err(d) => {
-                t_search += t0.elapsed().as_secs_f64();
-                break SynthOutcome::Error {
+                self.t_search += t0.elapsed().as_secs_f64();
+                return Round::End(Box::new(SynthOutcome::Error {
                     diagnostics: vec![d],
-                };
+                }));
             }
         };
         let plan = match found {
             SearchOutcome::Plan(plan) => plan,
             SearchOutcome::NoPlan { explored, reason } => {
-                t_search += t0.elapsed().as_secs_f64();
+                self.t_search += t0.elapsed().as_secs_f64();
                 stats.product_states += explored;
-                progress.states(stats.product_states);
-                break SynthOutcome::NoPlan {
+                self.progress.states(stats.product_states);
+                return Round::End(Box::new(SynthOutcome::NoPlan {
                     outcome: SearchOutcome::NoPlan { explored, reason },
-                    invalidated,
-                };
+                    invalidated: std::mem::take(&mut self.invalidated),
+                }));
             }
             SearchOutcome::LimitReached { which, explored } => {
-                t_search += t0.elapsed().as_secs_f64();
+                self.t_search += t0.elapsed().as_secs_f64();
                 stats.product_states += explored;
-                progress.states(stats.product_states);
+                self.progress.states(stats.product_states);
                 let other = SearchOutcome::LimitReached {
                     which,
                     explored: stats.product_states,
@@ -274,35 +396,37 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
                 let d = other
                     .diagnostic(model)
                     .unwrap_or_else(|| Diagnostic::error("E0603", "search limit reached"));
-                break SynthOutcome::Limit { diagnostic: d };
+                return Round::End(Box::new(SynthOutcome::Limit { diagnostic: d }));
             }
         };
         stats.product_states += plan.stats.explored;
-        progress.states(stats.product_states);
-        let deadline = t_start.checked_add(std::time::Duration::from_secs_f64(
-            limits.max_seconds.clamp(0.0, 1e9),
-        ));
+        self.progress.states(stats.product_states);
         let decision = decide_candidate(
             model,
             &plan,
-            &oracle,
-            &mut abs,
-            &mut decided,
-            &mut stats,
-            progress,
-            deadline,
+            self.oracle,
+            abs,
+            &mut self.decided,
+            stats,
+            self.progress,
+            run_deadline(self.t_start, limits),
         );
-        t_search += t0.elapsed().as_secs_f64();
+        self.t_search += t0.elapsed().as_secs_f64();
         if decision.timed_out {
-            break SynthOutcome::Limit {
-                diagnostic: rocp_time_limit(model, &limits, stats.rocps_solved),
-            };
+            return Round::End(Box::new(SynthOutcome::Limit {
+                diagnostic: rocp_time_limit(model, limits, stats.rocps_solved),
+            }));
         }
         if decision.refined {
-            hint = Some(plan.hint.clone());
-            continue;
+            return Round::Refined(plan.hint.clone());
         }
-        // Every transition of the candidate is enabled: execute it.
+        Round::Candidate(Box::new(plan))
+    }
+
+    /// Step 5: the candidate executed in closed loop with the true coupled dynamics; `Err`: the
+    /// limit (E0603) that ends the run first.
+    fn execute(&mut self, plan: &Plan) -> Result<Validation, Box<Diagnostic>> {
+        let model = self.model;
         let t0 = Instant::now();
         let runs: Vec<CellRun> = plan
             .agents
@@ -316,54 +440,62 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
             Some(t) => mitl::eval::holds(&t.formula, w),
             None => true,
         };
-        progress.stage(Stage::Validation);
+        self.progress.stage(Stage::Validation);
         let vopts = validate::Options {
-            deadline: t_start.checked_add(std::time::Duration::from_secs_f64(
-                limits.max_seconds.clamp(0.0, 1e9),
-            )),
+            deadline: run_deadline(self.t_start, &self.limits),
             ..validate::Options::default()
         };
         // The trajectories are estimated before they are allocated.
         let bytes = validate::estimate_bytes(model, &runs, &vopts);
-        if bytes > limits.max_memory {
-            break SynthOutcome::Limit {
-                diagnostic: validation_memory_limit(model, &limits, bytes, &runs, &vopts),
-            };
+        if bytes > self.limits.max_memory {
+            return Err(Box::new(validation_memory_limit(
+                model,
+                &self.limits,
+                bytes,
+                &runs,
+                &vopts,
+            )));
         }
         let v = validate::validate_observed(
             model,
-            &couplings,
-            &controller,
+            self.couplings,
+            self.controller,
             &runs,
             &holds,
             &vopts,
-            progress,
+            self.progress,
         );
-        t_valid += t0.elapsed().as_secs_f64();
+        self.t_valid += t0.elapsed().as_secs_f64();
         if v.timed_out {
-            break SynthOutcome::Limit {
-                diagnostic: validation_time_limit(model, &limits),
-            };
+            return Err(Box::new(validation_time_limit(model, &self.limits)));
         }
-        if v.passed() {
-            // Report the ROCP abstraction, not the optimistic one the search ran on.
-            let mut plan = plan;
-            plan.stats.abstraction = crate::abstraction::AbstractionStats {
-                decided: stats.rocps_solved,
-                cache_hits: stats.cache_hits,
-                enabled: stats.rocps_solved - stats.blocked - stats.solver_failures,
-                blocked: stats.blocked,
-                solver_failures: stats.solver_failures,
-                invalidated: invalidated.len() as u64,
-            };
-            break SynthOutcome::Validated {
-                plan: Box::new(plan),
-                validation: Box::new(v),
-                invalidated,
-            };
+        Ok(v)
+    }
+
+    /// The validated plan, with the ROCP abstraction's counts (not those of the optimistic
+    /// one the search ran on).
+    fn validated(&mut self, mut plan: Box<Plan>, v: Validation) -> SynthOutcome {
+        let stats = &self.stats;
+        plan.stats.abstraction = crate::abstraction::AbstractionStats {
+            decided: stats.rocps_solved,
+            cache_hits: stats.cache_hits,
+            enabled: stats.rocps_solved - stats.blocked - stats.solver_failures,
+            blocked: stats.blocked,
+            solver_failures: stats.solver_failures,
+            invalidated: self.invalidated.len() as u64,
+        };
+        SynthOutcome::Validated {
+            plan,
+            validation: Box::new(v),
+            invalidated: std::mem::take(&mut self.invalidated),
         }
-        stats.validation_failures += 1;
-        hint = Some(plan.hint.clone());
+    }
+
+    /// After a failed validation: the failing transition blocked in its context; `Some` when
+    /// that ends the run (no failing transition, or too many retries).
+    fn block_failure(&mut self, abs: &mut Abstraction<'_>, v: &Validation) -> Option<SynthOutcome> {
+        let model = self.model;
+        let retries = self.retries;
         let Some(f) = &v.failure else {
             // Every check passed but a task is false on the executed word: the TBA and
             // the evaluator disagree. That is a bug of ours, never the user's.
@@ -374,25 +506,25 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
                 .filter(|(_, x)| **x == Some(false))
                 .map(|(i, _)| model.agents[i].name.clone())
                 .collect();
-            break SynthOutcome::Error {
+            return Some(SynthOutcome::Error {
                 diagnostics: vec![Diagnostic::error(
                     "E0651",
                     format!("internal: the plan's word violates the task of {} although the automaton accepts it", bad.join(", ")),
                 )
                 .with_note("the TBA contract (docs/tba-contract.md) is broken; please report this spec")],
-            };
+            });
         };
         let comp = search::components(model)
             .into_iter()
             .find(|c| c.contains(&f.agent))
             .unwrap_or_default();
         let Some(dir) = f.dir else {
-            break SynthOutcome::Error {
+            return Some(SynthOutcome::Error {
                 diagnostics: vec![Diagnostic::error(
                     "E0651",
                     "internal: the plan's moves are not between adjacent cells",
                 )],
-            };
+            });
         };
         let key = TransitionKey {
             agent: f.agent,
@@ -403,6 +535,7 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
         };
         let reason = oracle::failure_text(model, f);
         abs.block(&key, reason.clone());
+        let invalidated = &mut self.invalidated;
         invalidated.push(Invalidated {
             transition: key,
             reason,
@@ -421,18 +554,9 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
                 Some(s) => d.at(s, "this limit"),
                 None => d,
             };
-            break SynthOutcome::Limit { diagnostic: d };
+            return Some(SynthOutcome::Limit { diagnostic: d });
         }
-    };
-    timings.search = t_search;
-    timings.validation = t_valid;
-    timings.total = t_start.elapsed().as_secs_f64();
-    SynthResult {
-        outcome,
-        decided,
-        stats,
-        timings,
-        limits,
+        None
     }
 }
 
@@ -720,9 +844,7 @@ pub fn feasible_observed(
             Ok(SearchOutcome::Plan(p)) => p,
         };
         stats.product_states += plan.stats.explored;
-        let deadline = t_start.checked_add(std::time::Duration::from_secs_f64(
-            limits.max_seconds.clamp(0.0, 1e9),
-        ));
+        let deadline = run_deadline(t_start, limits);
         let decision = decide_candidate(
             model, &plan, &oracle, &mut abs, decided, &mut stats, progress, deadline,
         );
