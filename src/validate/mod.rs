@@ -9,13 +9,14 @@
 //! direct evaluator of Definition 4. The prefix and at least two turns of the cycle are run.
 
 use crate::dynamics::{rk4_team, Coupling};
-use crate::geometry::{Dir, Grid, Hex, Side};
+use crate::geometry::{Corridor, Dir, Grid, Hex, Side};
 use crate::mitl::word::LassoWord;
 use crate::model::Model;
 use crate::rational::Q;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeSet;
+use std::ops::ControlFlow;
 
 /// One agent's planned lasso of cells: `cells[0]` is the start cell; after the last cell the
 /// run continues at `cells[loop_start]`.
@@ -263,7 +264,6 @@ pub fn validate_observed(
     opts: &Options,
     progress: &dyn crate::progress::Progress,
 ) -> Validation {
-    let grid: &Grid = &model.grid;
     let n = model.agents.len();
     let m = model.timing.samples_per_step.max(1);
     let step_t = crate::rational::to_f64(&model.timing.step);
@@ -277,7 +277,7 @@ pub fn validate_observed(
         .max()
         .unwrap_or(0);
 
-    let mut v = Validation {
+    let v = Validation {
         timed_out: false,
         steps,
         substeps_per_sample: subs,
@@ -295,165 +295,286 @@ pub fn validate_observed(
     if runs.len() != n || runs.iter().any(|r| !r.is_well_formed()) {
         return v;
     }
-    let mut xs: Vec<[f64; 2]> = model.agents.iter().map(|a| a.start).collect();
+    let xs: Vec<[f64; 2]> = model.agents.iter().map(|a| a.start).collect();
     let slots: Vec<Vec<usize>> = model.agents.iter().map(|a| a.neighbours.clone()).collect();
     // Cells actually occupied at every t_k, read off the trajectory.
-    let mut seen: Vec<Vec<Option<Hex>>> = xs.iter().map(|x| vec![grid.cell_of(*x)]).collect();
-
-    'steps: for k in 0..steps {
-        let t0 = k as f64 * step_t;
-        let cells: Vec<Hex> = runs.iter().map(|r| r.cell_at(k)).collect();
-        // Records the first failure (with the transition to block) and stops the simulation.
-        macro_rules! fail {
-            ($agent:expr, $time:expr, $dir:expr, $kind:expr) => {{
-                v.failure = Some(failure(
-                    model,
-                    $agent,
-                    k,
-                    $time,
-                    cells[$agent],
-                    $dir,
-                    &cells,
-                    $kind,
-                ));
-                break 'steps;
-            }};
-        }
-        let mut dirs = Vec::with_capacity(n);
-        for i in 0..n {
-            let next = runs[i].cell_at(k + 1);
-            match dir_between(cells[i], next) {
-                Some(d) => dirs.push(d),
-                None => {
-                    fail!(
-                        i,
-                        t0,
-                        None,
-                        FailureKind::NotAdjacent {
-                            from: cells[i],
-                            to: next,
-                        }
-                    )
-                }
-            }
-        }
-        let corridors: Vec<_> = (0..n).map(|i| grid.corridor(cells[i], dirs[i])).collect();
-        for z in 0..m {
-            if opts
-                .deadline
-                .is_some_and(|d| std::time::Instant::now() >= d)
-            {
-                v.timed_out = true;
-                break 'steps;
-            }
-            // Every agent measures and solves; the agents' controllers are independent, so they
-            // solve in parallel, and their answers are read in agent order.
-            // A sample whose solves are still running at the deadline stops there (within one
-            // convex subproblem): nothing after the last whole sample is validated.
-            let Some(answers) = solve_all(model, ctrl, &xs, &cells, &dirs, z, opts.deadline) else {
-                v.timed_out = true;
-                break 'steps;
-            };
-            progress.samples(
-                k as u64 * u64::from(m) + u64::from(z) + 1,
-                steps as u64 * u64::from(m),
-            );
-            let mut us = Vec::with_capacity(n);
-            for (i, answer) in answers.into_iter().enumerate() {
-                match answer {
-                    Ok(u) if u[0].is_finite() && u[1].is_finite() => {
-                        let norm = (u[0] * u[0] + u[1] * u[1]).sqrt();
-                        let umax = model.agents[i].umax;
-                        update_max(
-                            &mut v.max_input_ratio,
-                            norm / umax,
-                            i,
-                            None,
-                            t0 + f64::from(z) * h,
-                        );
-                        if norm > umax * (1.0 + INPUT_REL_TOL) {
-                            fail!(i, t0, Some(dirs[i]), FailureKind::InputBound { norm, umax })
-                        }
-                        v.inputs[i].push(u);
-                        us.push(u);
-                    }
-                    Ok(_) => {
-                        fail!(i, t0, Some(dirs[i]), FailureKind::NonFinite)
-                    }
-                    Err(message) => {
-                        fail!(i, t0, Some(dirs[i]), FailureKind::Controller { message })
-                    }
-                }
-            }
-            for s in 0..subs {
-                rk4_team(f, &slots, &mut xs, &us, dt);
-                let t = t0 + f64::from(z) * h + f64::from(s + 1) * dt;
-                v.times.push(t);
-                for i in 0..n {
-                    v.trajectories[i].push(xs[i]);
-                    if !(xs[i][0].is_finite() && xs[i][1].is_finite()) {
-                        fail!(i, t, Some(dirs[i]), FailureKind::NonFinite)
-                    }
-                    let (margin, side) = corridors[i].margin(xs[i]);
-                    update_min(&mut v.min_corridor_margin, margin, i, t);
-                    if margin < -POS_TOL {
-                        fail!(i, t, Some(dirs[i]), FailureKind::Corridor { side, margin })
-                    }
-                    for &j in &model.agents[i].neighbours {
-                        if j <= i {
-                            continue;
-                        }
-                        let radius = model.agents[i].sensing.min(model.agents[j].sensing);
-                        let d = dist(xs[i], xs[j]);
-                        update_max(&mut v.max_connectivity_ratio, d / radius, i, Some(j), t);
-                        if d > radius + POS_TOL {
-                            fail!(
-                                i,
-                                t,
-                                Some(dirs[i]),
-                                FailureKind::Connectivity {
-                                    other: j,
-                                    distance: d,
-                                    radius,
-                                }
-                            )
-                        }
-                    }
-                }
-            }
-        }
-        // At t_{k+1}: planned cell and terminal set.
-        let t1 = (k + 1) as f64 * step_t;
-        for i in 0..n {
-            let expected = runs[i].cell_at(k + 1);
-            let actual = grid.cell_of(xs[i]);
-            seen[i].push(actual);
-            let eps = model.agents[i].controller.terminal.value;
-            let d = dist(xs[i], grid.center(expected));
-            update_max(&mut v.max_terminal_ratio, d / eps, i, None, t1);
-            if actual != Some(expected) {
-                fail!(
-                    i,
-                    t1,
-                    Some(dirs[i]),
-                    FailureKind::WrongCell { expected, actual }
-                )
-            }
-            if d > eps + POS_TOL {
-                fail!(
-                    i,
-                    t1,
-                    Some(dirs[i]),
-                    FailureKind::Terminal { distance: d, eps }
-                )
-            }
+    let seen: Vec<Vec<Option<Hex>>> = xs.iter().map(|x| vec![model.grid.cell_of(*x)]).collect();
+    let mut sim = ClosedLoop {
+        model,
+        f,
+        ctrl,
+        runs,
+        opts,
+        progress,
+        m,
+        step_t,
+        h,
+        subs,
+        dt,
+        xs,
+        slots,
+        seen,
+        v,
+    };
+    for k in 0..steps {
+        if sim.step(k).is_break() {
+            break;
         }
     }
+    let ClosedLoop { mut v, seen, .. } = sim;
     if v.failure.is_some() {
         return v;
     }
-    // The timed word of each trajectory: prefix and first turn of the cycle, read off the
-    // simulated cells; the later turns must repeat the first.
+    read_words(model, runs, &seen, holds, &mut v);
+    v
+}
+
+/// The closed-loop simulation of a team along its runs: what is fixed for the run, the
+/// team's state, and the validation it fills in.
+struct ClosedLoop<'a> {
+    model: &'a Model,
+    f: &'a [&'a dyn Coupling],
+    ctrl: &'a dyn Controller,
+    runs: &'a [CellRun],
+    opts: &'a Options,
+    progress: &'a dyn crate::progress::Progress,
+    /// Samples per step.
+    m: u32,
+    /// The step T, the sampling period h and the integration step dt, in seconds.
+    step_t: f64,
+    h: f64,
+    /// Integration steps per sample.
+    subs: u32,
+    dt: f64,
+    /// The agents' positions.
+    xs: Vec<[f64; 2]>,
+    /// Each agent's neighbours (the coupling's argument slots).
+    slots: Vec<Vec<usize>>,
+    /// The cells occupied at every t_k so far.
+    seen: Vec<Vec<Option<Hex>>>,
+    v: Validation,
+}
+
+impl ClosedLoop<'_> {
+    /// Records the first failure (with the transition to block) and stops the simulation.
+    fn fail(
+        &mut self,
+        agent: usize,
+        k: usize,
+        time: f64,
+        cells: &[Hex],
+        dir: Option<Dir>,
+        kind: FailureKind,
+    ) -> ControlFlow<()> {
+        self.v.failure = Some(failure(
+            self.model,
+            agent,
+            k,
+            time,
+            cells[agent],
+            dir,
+            cells,
+            kind,
+        ));
+        ControlFlow::Break(())
+    }
+
+    /// Step `k` of the plan, from t_k to t_{k+1}: its samples, then the arrival checks.
+    fn step(&mut self, k: usize) -> ControlFlow<()> {
+        let n = self.model.agents.len();
+        let t0 = k as f64 * self.step_t;
+        let cells: Vec<Hex> = self.runs.iter().map(|r| r.cell_at(k)).collect();
+        let mut dirs = Vec::with_capacity(n);
+        for i in 0..n {
+            let next = self.runs[i].cell_at(k + 1);
+            match dir_between(cells[i], next) {
+                Some(d) => dirs.push(d),
+                None => {
+                    let kind = FailureKind::NotAdjacent {
+                        from: cells[i],
+                        to: next,
+                    };
+                    return self.fail(i, k, t0, &cells, None, kind);
+                }
+            }
+        }
+        let grid: &Grid = &self.model.grid;
+        let corridors: Vec<Corridor> = (0..n).map(|i| grid.corridor(cells[i], dirs[i])).collect();
+        for z in 0..self.m {
+            self.sample(k, z, &cells, &dirs, &corridors)?;
+        }
+        self.arrive(k, &cells, &dirs)
+    }
+
+    /// Sample `z` of step `k`: every agent measures and solves, then the team is integrated
+    /// over the sampling period, checked at every integration step.
+    fn sample(
+        &mut self,
+        k: usize,
+        z: u32,
+        cells: &[Hex],
+        dirs: &[Dir],
+        corridors: &[Corridor],
+    ) -> ControlFlow<()> {
+        let model = self.model;
+        let t0 = k as f64 * self.step_t;
+        let deadline = self.opts.deadline;
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            self.v.timed_out = true;
+            return ControlFlow::Break(());
+        }
+        // Every agent measures and solves; the agents' controllers are independent, so they
+        // solve in parallel, and their answers are read in agent order.
+        // A sample whose solves are still running at the deadline stops there (within one
+        // convex subproblem): nothing after the last whole sample is validated.
+        let Some(answers) = solve_all(model, self.ctrl, &self.xs, cells, dirs, z, deadline) else {
+            self.v.timed_out = true;
+            return ControlFlow::Break(());
+        };
+        let steps = self.v.steps;
+        self.progress.samples(
+            k as u64 * u64::from(self.m) + u64::from(z) + 1,
+            steps as u64 * u64::from(self.m),
+        );
+        let us = self.inputs(k, z, cells, dirs, answers)?;
+        for s in 0..self.subs {
+            rk4_team(self.f, &self.slots, &mut self.xs, &us, self.dt);
+            let t = t0 + f64::from(z) * self.h + f64::from(s + 1) * self.dt;
+            self.v.times.push(t);
+            self.check_positions(k, t, cells, dirs, corridors)?;
+        }
+        ControlFlow::Continue(())
+    }
+
+    /// The controllers' answers at sample `z` of step `k`, checked (finite, within the input
+    /// bound) and recorded.
+    fn inputs(
+        &mut self,
+        k: usize,
+        z: u32,
+        cells: &[Hex],
+        dirs: &[Dir],
+        answers: Vec<Result<[f64; 2], String>>,
+    ) -> ControlFlow<(), Vec<[f64; 2]>> {
+        let t0 = k as f64 * self.step_t;
+        let mut us = Vec::with_capacity(answers.len());
+        for (i, answer) in answers.into_iter().enumerate() {
+            match answer {
+                Ok(u) if u[0].is_finite() && u[1].is_finite() => {
+                    let norm = (u[0] * u[0] + u[1] * u[1]).sqrt();
+                    let umax = self.model.agents[i].umax;
+                    update_max(
+                        &mut self.v.max_input_ratio,
+                        norm / umax,
+                        i,
+                        None,
+                        t0 + f64::from(z) * self.h,
+                    );
+                    if norm > umax * (1.0 + INPUT_REL_TOL) {
+                        let kind = FailureKind::InputBound { norm, umax };
+                        self.fail(i, k, t0, cells, Some(dirs[i]), kind)?;
+                    }
+                    self.v.inputs[i].push(u);
+                    us.push(u);
+                }
+                Ok(_) => {
+                    self.fail(i, k, t0, cells, Some(dirs[i]), FailureKind::NonFinite)?;
+                }
+                Err(message) => {
+                    let kind = FailureKind::Controller { message };
+                    self.fail(i, k, t0, cells, Some(dirs[i]), kind)?;
+                }
+            }
+        }
+        ControlFlow::Continue(us)
+    }
+
+    /// The team's positions at time `t` of step `k` recorded and checked: finite, inside the
+    /// corridor, connected to every neighbour.
+    fn check_positions(
+        &mut self,
+        k: usize,
+        t: f64,
+        cells: &[Hex],
+        dirs: &[Dir],
+        corridors: &[Corridor],
+    ) -> ControlFlow<()> {
+        let model = self.model;
+        for i in 0..model.agents.len() {
+            let x = self.xs[i];
+            self.v.trajectories[i].push(x);
+            if !(x[0].is_finite() && x[1].is_finite()) {
+                self.fail(i, k, t, cells, Some(dirs[i]), FailureKind::NonFinite)?;
+            }
+            let (margin, side) = corridors[i].margin(x);
+            update_min(&mut self.v.min_corridor_margin, margin, i, t);
+            if margin < -POS_TOL {
+                let kind = FailureKind::Corridor { side, margin };
+                self.fail(i, k, t, cells, Some(dirs[i]), kind)?;
+            }
+            for &j in &model.agents[i].neighbours {
+                if j <= i {
+                    continue;
+                }
+                let radius = model.agents[i].sensing.min(model.agents[j].sensing);
+                let d = dist(x, self.xs[j]);
+                update_max(
+                    &mut self.v.max_connectivity_ratio,
+                    d / radius,
+                    i,
+                    Some(j),
+                    t,
+                );
+                if d > radius + POS_TOL {
+                    let kind = FailureKind::Connectivity {
+                        other: j,
+                        distance: d,
+                        radius,
+                    };
+                    self.fail(i, k, t, cells, Some(dirs[i]), kind)?;
+                }
+            }
+        }
+        ControlFlow::Continue(())
+    }
+
+    /// At t_{k+1}: the planned cell and the terminal set.
+    fn arrive(&mut self, k: usize, cells: &[Hex], dirs: &[Dir]) -> ControlFlow<()> {
+        let model = self.model;
+        let grid: &Grid = &model.grid;
+        let t1 = (k + 1) as f64 * self.step_t;
+        // `dirs` has one direction per agent.
+        for (i, &dir) in dirs.iter().enumerate() {
+            let expected = self.runs[i].cell_at(k + 1);
+            let actual = grid.cell_of(self.xs[i]);
+            self.seen[i].push(actual);
+            let eps = model.agents[i].controller.terminal.value;
+            let d = dist(self.xs[i], grid.center(expected));
+            update_max(&mut self.v.max_terminal_ratio, d / eps, i, None, t1);
+            if actual != Some(expected) {
+                let kind = FailureKind::WrongCell { expected, actual };
+                self.fail(i, k, t1, cells, Some(dir), kind)?;
+            }
+            if d > eps + POS_TOL {
+                let kind = FailureKind::Terminal { distance: d, eps };
+                self.fail(i, k, t1, cells, Some(dir), kind)?;
+            }
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// The timed word of each trajectory: prefix and first turn of the cycle, read off the
+/// simulated cells `seen`; the later turns must repeat the first. Each agent's task is
+/// evaluated on its word (`holds`).
+fn read_words(
+    model: &Model,
+    runs: &[CellRun],
+    seen: &[Vec<Option<Hex>>],
+    holds: &dyn Fn(usize, &LassoWord) -> bool,
+    v: &mut Validation,
+) {
+    let steps = v.steps;
     for (i, run) in runs.iter().enumerate() {
         let agent = &model.agents[i];
         let c = run.cycle_len();
@@ -498,7 +619,6 @@ pub fn validate_observed(
         }
         v.words[i] = Some(word);
     }
-    v
 }
 
 /// The first input of every agent's controller at sample `z`, in agent order (solved in
