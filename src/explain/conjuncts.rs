@@ -22,6 +22,28 @@ pub fn flatten(f: &Formula) -> Vec<&Formula> {
     }
 }
 
+/// The model's tasks of `agents` (`None` for every other agent and for `only`'s complement
+/// when `only` is given).
+pub(super) fn tasks_of(
+    model: &Model,
+    agents: &[usize],
+    only: Option<usize>,
+) -> Vec<Option<Formula>> {
+    model
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(g, a)| {
+            let wanted = agents.contains(&g) && only.map(|o| o == g).unwrap_or(true);
+            if wanted {
+                a.task.as_ref().map(|t| t.formula.clone())
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
 /// The conjuncts of the tasks of `agents`, agent by agent, in declaration order.
 pub fn of_agents<'m>(model: &'m Model, agents: &[usize]) -> Vec<Conjunct<'m>> {
     let mut out = Vec::new();

@@ -1,7 +1,7 @@
 //! Class 4 of docs/semantics.md §10 (the coupling blocks it: each task is feasible alone, not
 //! together), and the dispatch of an exhausted component between classes 3, 4 and 5.
 
-use super::conjuncts;
+use super::conjuncts::{self, tasks_of};
 use super::dynamics;
 use super::{Explainer, Level};
 use crate::abstraction::{TransitionKey, TransitionOracle};
@@ -13,28 +13,6 @@ use crate::synth::{Feasibility, RocpOracle};
 
 /// The longest combined lasso walked to find the conflict step.
 const MAX_WALK: usize = 10_000;
-
-/// The model's tasks of `agents` (`None` for every other agent and for `only`'s complement
-/// when `only` is given).
-pub(super) fn tasks_of(
-    model: &Model,
-    agents: &[usize],
-    only: Option<usize>,
-) -> Vec<Option<Formula>> {
-    model
-        .agents
-        .iter()
-        .enumerate()
-        .map(|(g, a)| {
-            let wanted = agents.contains(&g) && only.map(|o| o == g).unwrap_or(true);
-            if wanted {
-                a.task.as_ref().map(|t| t.formula.clone())
-            } else {
-                None
-            }
-        })
-        .collect()
-}
 
 /// Explains a component whose joint product (in the ROCP abstraction) has no accepting run.
 pub fn explain(

@@ -8,7 +8,7 @@
 //! blocked transitions that rules out every run: enabling any one of them (the others blocked)
 //! gives the search a candidate run.
 
-use super::conjuncts::Stopped;
+use super::conjuncts::{tasks_of, Stopped};
 use super::Explainer;
 use crate::abstraction::{TransitionKey, TransitionResult, Verdict};
 use crate::diag::Diagnostic;
@@ -167,6 +167,47 @@ pub fn explain(
 ) -> Vec<Diagnostic> {
     let model = ex.model;
     let whatever = tasks.iter().all(|t| t.is_none());
+    let mut d = headline(model, agents, tasks, whatever);
+    let blocked_total = ex
+        .decided
+        .iter()
+        .filter(|(k, r)| agents.contains(&k.agent) && !r.enabled)
+        .count();
+    let mut out = Vec::new();
+    match needed_blocked(ex, agents, tasks) {
+        Err(Stopped(why)) => {
+            d = d.with_note(format!(
+                "the needed transitions were not isolated: the deletion stopped at {why}"
+            ));
+        }
+        Ok(cut) if cut.transitions.is_empty() => {
+            d = d.with_note("no set of blocked transitions explains it (this is a bug of ours; please report the spec)");
+        }
+        Ok(Cut {
+            transitions: cut,
+            stopped,
+        }) => {
+            let (head, subs) = explain_cut(ex, agents, d, &cut, &stopped, whatever, blocked_total);
+            d = head;
+            out = subs;
+        }
+    }
+    if let Some(n) = explored_note {
+        d = d.with_note(n);
+    }
+    out.insert(0, d);
+    out
+}
+
+/// The E0608 headline: the tasks the explanation is about (`tasks`, or, when `whatever`, every
+/// task of the component: even the task `true` has no run), labelled, and why the geometry
+/// alone is not to blame.
+fn headline(
+    model: &Model,
+    agents: &[usize],
+    tasks: &[Option<Formula>],
+    whatever: bool,
+) -> Diagnostic {
     let name = |g: usize| model.agents.get(g).map(|a| a.name.as_str()).unwrap_or("?");
     // The tasks the explanation is about: `tasks`, or every task of the component when even
     // the task `true` has no run.
@@ -212,197 +253,245 @@ pub fn explain(
             };
         }
     }
-    d = d.with_note(if whatever {
+    d.with_note(if whatever {
         "agents move at every step (docs/semantics.md §3), and the ROCP blocks some move that every infinite run needs, even with every task replaced by `true`"
     } else {
         "with every move between adjacent cells allowed the task has runs, so the geometry alone does not rule it out"
-    });
-    let blocked_total = ex
-        .decided
-        .iter()
-        .filter(|(k, r)| agents.contains(&k.agent) && !r.enabled)
-        .count();
-    let mut out = Vec::new();
-    match needed_blocked(ex, agents, tasks) {
-        Err(Stopped(why)) => {
-            d = d.with_note(format!(
-                "the needed transitions were not isolated: the deletion stopped at {why}"
-            ));
-        }
-        Ok(cut) if cut.transitions.is_empty() => {
-            d = d.with_note("no set of blocked transitions explains it (this is a bug of ours; please report the spec)");
-        }
-        Ok(Cut {
-            transitions: cut,
-            stopped,
-        }) => {
-            // For the picture of the explanation (`Focus::blocked`).
-            ex.needed.extend(cut.iter().map(|(k, _)| k.clone()));
-            let owners: std::collections::BTreeSet<usize> =
-                cut.iter().map(|(k, _)| k.agent).collect();
-            if whatever {
-                // No task is to blame: point at the agents whose moves are blocked.
-                d.primary = None;
-                d.secondary.clear();
-                for (n, &g) in owners.iter().enumerate() {
-                    if let Some(ag) = model.agents.get(g) {
-                        let l = format!("every run needs a blocked move of `{}`", ag.name);
-                        d = if n == 0 {
-                            d.at(ag.name_span, l)
-                        } else {
-                            d.with_label(ag.name_span, l)
-                        };
-                    }
-                }
-            }
-            let owners = owners
-                .iter()
-                .map(|&g| format!("`{}`", name(g)))
-                .collect::<Vec<_>>()
-                .join(", ");
-            d = d.with_note(match &stopped {
-                None => format!(
-                    "{} of the {blocked_total} transitions the ROCP decided and blocked {} needed, all of {owners}: every run uses one of them (a minimal set, by deletion: enabling any one of them gives the search a run)",
-                    cut.len(),
-                    if cut.len() == 1 { "is" } else { "are" }
-                ),
-                Some(why) => format!(
-                    "every run uses one of these {} of the {blocked_total} transitions the ROCP decided and blocked, all of {owners} (the set was not shown minimal: the deletion stopped at {why})",
-                    cut.len()
-                ),
-            });
-            let oracle = RocpOracle::new(model, &ex.compiled);
-            let mut input_needed: Vec<f64> = Vec::new();
-            type Sig = (&'static str, String, Vec<String>, Option<String>);
-            let mut same: Vec<(Sig, usize, usize)> = Vec::new();
-            let mut all_input = true;
-            // The binding constraints (each a diagnosis of its ROCP: relaxations and a
-            // bisection), in parallel, in the cut's order.
-            // None is started after the run's time budget (`max_seconds`) has run out.
-            let deadline = ex.started.checked_add(std::time::Duration::from_secs_f64(
-                ex.seconds.clamp(0.0, 1e9),
-            ));
-            let late = std::sync::atomic::AtomicUsize::new(0);
-            let mut diagnosed: Vec<Option<(crate::rocp::Problem, crate::rocp::Infeasibility)>> =
-                cut.iter()
-                    .take(MAX_DETAILED)
-                    .collect::<Vec<_>>()
-                    .par_iter()
-                    .map(|(k, _)| {
-                        // A diagnosis still running at the deadline stops there: not diagnosed.
-                        match crate::rocp::with_deadline(deadline, || oracle.infeasibility(k)) {
-                            Some(x) => x,
-                            None => {
-                                late.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                                None
-                            }
-                        }
-                    })
-                    .collect();
-            let late = late.into_inner();
-            if late > 0 {
-                d = d.with_note(format!(
-                    "the binding constraints of {late} of these transitions were not diagnosed: the time limit of {} s (`max_seconds`, which bounds the whole run) ran out",
-                    ex.limits.max_seconds
-                ));
-            }
-            diagnosed.reverse();
-            for (i, (k, r)) in cut.iter().enumerate() {
-                let inf = if i < MAX_DETAILED {
-                    diagnosed.pop().flatten()
+    })
+}
+
+/// The headline `d` completed with the needed blocked transitions `cut` (the deletion
+/// `stopped` or not, of the `blocked_total` the ROCP blocked): their owners, their binding
+/// constraints, the input bound that would enable them; and the binding constraints' own
+/// diagnostics.
+fn explain_cut(
+    ex: &mut Explainer<'_>,
+    agents: &[usize],
+    mut d: Diagnostic,
+    cut: &[(TransitionKey, TransitionResult)],
+    stopped: &Option<String>,
+    whatever: bool,
+    blocked_total: usize,
+) -> (Diagnostic, Vec<Diagnostic>) {
+    let model = ex.model;
+    let name = |g: usize| model.agents.get(g).map(|a| a.name.as_str()).unwrap_or("?");
+    // For the picture of the explanation (`Focus::blocked`).
+    ex.needed.extend(cut.iter().map(|(k, _)| k.clone()));
+    let owners: std::collections::BTreeSet<usize> = cut.iter().map(|(k, _)| k.agent).collect();
+    if whatever {
+        // No task is to blame: point at the agents whose moves are blocked.
+        d.primary = None;
+        d.secondary.clear();
+        for (n, &g) in owners.iter().enumerate() {
+            if let Some(ag) = model.agents.get(g) {
+                let l = format!("every run needs a blocked move of `{}`", ag.name);
+                d = if n == 0 {
+                    d.at(ag.name_span, l)
                 } else {
-                    None
-                };
-                let why = match &inf {
-                    Some((_, inf)) => {
-                        crate::rocp::report::binding_text_named(model, k.agent, &inf.binding)
-                    }
-                    None => reason(r),
-                };
-                if i < MAX_DETAILED {
-                    d = d.with_note(format!("needed and blocked: {}: {why}", describe(model, k)));
-                }
-                match &inf {
-                    Some((_, x)) => match &x.binding {
-                        Binding::InputBound { needed, .. } => input_needed.push(*needed),
-                        _ => all_input = false,
-                    },
-                    None => all_input = false,
-                }
-                if let Some((p, inf)) = inf {
-                    let mut sub = crate::rocp::report::explain_infeasible(model, k.agent, &p, &inf);
-                    // One diagnostic per distinct constraint and numbers: the same binding of
-                    // another needed transition is counted on the first one.
-                    let what = sub
-                        .message
-                        .split(": ")
-                        .skip(1)
-                        .collect::<Vec<_>>()
-                        .join(": ");
-                    let sig = (sub.code, what, sub.notes.clone(), sub.help.clone());
-                    match same.iter_mut().find(|(s, _, _)| *s == sig) {
-                        Some((_, _, n)) => *n += 1,
-                        None => {
-                            sub.message = format!("{} (needed)", sub.message);
-                            same.push((sig, out.len(), 0));
-                            out.push(sub);
-                        }
-                    }
-                }
-            }
-            for (_, at, n) in &same {
-                if *n > 0 {
-                    if let Some(x) = out.get_mut(*at) {
-                        x.notes.push(format!(
-                            "the same constraint, with the same numbers, blocks {n} more of the needed transitions (listed in the E0608 notes)"
-                        ));
-                    }
-                }
-            }
-            if cut.len() > MAX_DETAILED {
-                d = d.with_note(format!(
-                    "and {} more needed transitions",
-                    cut.len() - MAX_DETAILED
-                ));
-            }
-            if all_input && cut.len() <= MAX_DETAILED && !input_needed.is_empty() {
-                let most = input_needed.iter().cloned().fold(0.0, f64::max);
-                let least = input_needed.iter().cloned().fold(f64::INFINITY, f64::min);
-                let range = format!(
-                    "u_max must be at least {} to enable one of them, and at least {} to enable all {}",
-                    sig_up(least, 4),
-                    sig_up(most, 4),
-                    input_needed.len()
-                );
-                let ids: std::collections::BTreeSet<usize> =
-                    cut.iter().map(|(k, _)| k.agent).collect();
-                let single = (ids.len() == 1)
-                    .then(|| ids.iter().next().copied())
-                    .flatten();
-                let retry = single.map(|g| (g, with_umax(ex, agents, g, most)));
-                d = match retry {
-                    Some((g, Ok(true))) => d.with_note(format!("every needed transition is bound by the input bound: {range}")).with_help(format!(
-                        "with `umax = {}` for `{}` the tasks have a run in the abstraction the ROCP decides (searched again with that bound; synthesis then validates the run)",
-                        sig_up(most, 4),
-                        name(g)
-                    )),
-                    Some((g, Ok(false))) => d.with_help(format!(
-                        "every needed transition is bound by the input bound: {range}; with `umax = {}` for `{}` the tasks still have no run (searched again with that bound: other transitions are then needed)",
-                        sig_up(most, 4),
-                        name(g)
-                    )),
-                    _ => d.with_help(format!(
-                        "every needed transition is bound by the input bound: {range} (other transitions may then be needed)"
-                    )),
+                    d.with_label(ag.name_span, l)
                 };
             }
         }
     }
-    if let Some(n) = explored_note {
-        d = d.with_note(n);
+    let owners = owners
+        .iter()
+        .map(|&g| format!("`{}`", name(g)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    d = d.with_note(match stopped {
+        None => format!(
+            "{} of the {blocked_total} transitions the ROCP decided and blocked {} needed, all of {owners}: every run uses one of them (a minimal set, by deletion: enabling any one of them gives the search a run)",
+            cut.len(),
+            if cut.len() == 1 { "is" } else { "are" }
+        ),
+        Some(why) => format!(
+            "every run uses one of these {} of the {blocked_total} transitions the ROCP decided and blocked, all of {owners} (the set was not shown minimal: the deletion stopped at {why})",
+            cut.len()
+        ),
+    });
+    let (diagnosed, late) = diagnose(ex, cut);
+    if late > 0 {
+        d = d.with_note(format!(
+            "the binding constraints of {late} of these transitions were not diagnosed: the time limit of {} s (`max_seconds`, which bounds the whole run) ran out",
+            ex.limits.max_seconds
+        ));
     }
-    out.insert(0, d);
-    out
+    let Bindings {
+        mut head,
+        subs,
+        input_needed,
+        all_input,
+    } = bindings(model, d, cut, diagnosed);
+    if cut.len() > MAX_DETAILED {
+        head = head.with_note(format!(
+            "and {} more needed transitions",
+            cut.len() - MAX_DETAILED
+        ));
+    }
+    if all_input && cut.len() <= MAX_DETAILED && !input_needed.is_empty() {
+        head = umax_help(ex, agents, head, cut, &input_needed);
+    }
+    (head, subs)
+}
+
+/// An ROCP and the diagnosis of its infeasibility.
+type Diagnosed = (crate::rocp::Problem, crate::rocp::Infeasibility);
+
+/// The binding constraints of the first [`MAX_DETAILED`] transitions of `cut` (each a
+/// diagnosis of its ROCP: relaxations and a bisection), in parallel, in the cut's order; and
+/// how many were not diagnosed because the run's time budget (`max_seconds`) ran out.
+fn diagnose(
+    ex: &Explainer<'_>,
+    cut: &[(TransitionKey, TransitionResult)],
+) -> (Vec<Option<Diagnosed>>, usize) {
+    let oracle = RocpOracle::new(ex.model, &ex.compiled);
+    // None is started after the run's time budget (`max_seconds`) has run out.
+    let deadline = ex.started.checked_add(std::time::Duration::from_secs_f64(
+        ex.seconds.clamp(0.0, 1e9),
+    ));
+    let late = std::sync::atomic::AtomicUsize::new(0);
+    let diagnosed: Vec<Option<Diagnosed>> = cut
+        .iter()
+        .take(MAX_DETAILED)
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|(k, _)| {
+            // A diagnosis still running at the deadline stops there: not diagnosed.
+            match crate::rocp::with_deadline(deadline, || oracle.infeasibility(k)) {
+                Some(x) => x,
+                None => {
+                    late.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    None
+                }
+            }
+        })
+        .collect();
+    (diagnosed, late.into_inner())
+}
+
+/// What the binding constraints of a cut give.
+struct Bindings {
+    /// The headline with a note per needed transition.
+    head: Diagnostic,
+    /// One diagnostic per distinct binding constraint (E0540–E0544).
+    subs: Vec<Diagnostic>,
+    /// The input bound each transition bound by it needs.
+    input_needed: Vec<f64>,
+    /// Whether every needed transition was diagnosed as bound by the input bound.
+    all_input: bool,
+}
+
+/// The notes of the needed transitions `cut` on the headline `d`, with their binding
+/// constraints where `diagnosed` (the first [`MAX_DETAILED`], in order) has them.
+fn bindings(
+    model: &Model,
+    mut d: Diagnostic,
+    cut: &[(TransitionKey, TransitionResult)],
+    mut diagnosed: Vec<Option<Diagnosed>>,
+) -> Bindings {
+    let mut out = Vec::new();
+    let mut input_needed: Vec<f64> = Vec::new();
+    type Sig = (&'static str, String, Vec<String>, Option<String>);
+    let mut same: Vec<(Sig, usize, usize)> = Vec::new();
+    let mut all_input = true;
+    diagnosed.reverse();
+    for (i, (k, r)) in cut.iter().enumerate() {
+        let inf = if i < MAX_DETAILED {
+            diagnosed.pop().flatten()
+        } else {
+            None
+        };
+        let why = match &inf {
+            Some((_, inf)) => crate::rocp::report::binding_text_named(model, k.agent, &inf.binding),
+            None => reason(r),
+        };
+        if i < MAX_DETAILED {
+            d = d.with_note(format!("needed and blocked: {}: {why}", describe(model, k)));
+        }
+        match &inf {
+            Some((_, x)) => match &x.binding {
+                Binding::InputBound { needed, .. } => input_needed.push(*needed),
+                _ => all_input = false,
+            },
+            None => all_input = false,
+        }
+        if let Some((p, inf)) = inf {
+            let mut sub = crate::rocp::report::explain_infeasible(model, k.agent, &p, &inf);
+            // One diagnostic per distinct constraint and numbers: the same binding of
+            // another needed transition is counted on the first one.
+            let what = sub
+                .message
+                .split(": ")
+                .skip(1)
+                .collect::<Vec<_>>()
+                .join(": ");
+            let sig = (sub.code, what, sub.notes.clone(), sub.help.clone());
+            match same.iter_mut().find(|(s, _, _)| *s == sig) {
+                Some((_, _, n)) => *n += 1,
+                None => {
+                    sub.message = format!("{} (needed)", sub.message);
+                    same.push((sig, out.len(), 0));
+                    out.push(sub);
+                }
+            }
+        }
+    }
+    for (_, at, n) in &same {
+        if *n > 0 {
+            if let Some(x) = out.get_mut(*at) {
+                x.notes.push(format!(
+                    "the same constraint, with the same numbers, blocks {n} more of the needed transitions (listed in the E0608 notes)"
+                ));
+            }
+        }
+    }
+    Bindings {
+        head: d,
+        subs: out,
+        input_needed,
+        all_input,
+    }
+}
+
+/// When every needed transition of `cut` is bound by the input bound: the bounds that enable
+/// one and all of them, and, for one agent, whether its tasks have a run with that bound.
+fn umax_help(
+    ex: &mut Explainer<'_>,
+    agents: &[usize],
+    d: Diagnostic,
+    cut: &[(TransitionKey, TransitionResult)],
+    input_needed: &[f64],
+) -> Diagnostic {
+    let model = ex.model;
+    let name = |g: usize| model.agents.get(g).map(|a| a.name.as_str()).unwrap_or("?");
+    let most = input_needed.iter().cloned().fold(0.0, f64::max);
+    let least = input_needed.iter().cloned().fold(f64::INFINITY, f64::min);
+    let range = format!(
+        "u_max must be at least {} to enable one of them, and at least {} to enable all {}",
+        sig_up(least, 4),
+        sig_up(most, 4),
+        input_needed.len()
+    );
+    let ids: std::collections::BTreeSet<usize> = cut.iter().map(|(k, _)| k.agent).collect();
+    let single = (ids.len() == 1)
+        .then(|| ids.iter().next().copied())
+        .flatten();
+    let retry = single.map(|g| (g, with_umax(ex, agents, g, most)));
+    match retry {
+        Some((g, Ok(true))) => d.with_note(format!("every needed transition is bound by the input bound: {range}")).with_help(format!(
+            "with `umax = {}` for `{}` the tasks have a run in the abstraction the ROCP decides (searched again with that bound; synthesis then validates the run)",
+            sig_up(most, 4),
+            name(g)
+        )),
+        Some((g, Ok(false))) => d.with_help(format!(
+            "every needed transition is bound by the input bound: {range}; with `umax = {}` for `{}` the tasks still have no run (searched again with that bound: other transitions are then needed)",
+            sig_up(most, 4),
+            name(g)
+        )),
+        _ => d.with_help(format!(
+            "every needed transition is bound by the input bound: {range} (other transitions may then be needed)"
+        )),
+    }
 }
 
 /// Whether the model's tasks of the component `agents` have a run in the ROCP abstraction when
@@ -419,7 +508,7 @@ fn with_umax(
         Some(a) => a.umax = umax,
         None => return Err(Stopped("no such agent".into())),
     }
-    let owned = super::coupling::tasks_of(&m, agents, None);
+    let owned = tasks_of(&m, agents, None);
     let tasks: Vec<Option<&Formula>> = owned.iter().map(|t| t.as_ref()).collect();
     let mut decided = std::collections::BTreeMap::new();
     match synth::feasible(
