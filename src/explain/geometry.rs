@@ -371,39 +371,7 @@ fn explain_inner(
         step,
     };
 
-    let mut invs: Vec<Inv> = Vec::new();
-    let mut evs: Vec<Ev> = Vec::new();
-    let mut bound = Q::from_integer(0);
-    for c in conjuncts(f) {
-        let (iv, s, is_ev) = match &c.kind {
-            FormulaKind::Always(iv, s) => (Some(iv), s.as_ref(), false),
-            FormulaKind::Eventually(iv, s) => (Some(iv), s.as_ref(), true),
-            _ => (None, c, false),
-        };
-        let Some(sat) = sat(s, &ag.props, cells) else {
-            continue;
-        };
-        if let Some(iv) = iv {
-            bound = bound.max(iv.lo);
-            if let Some(hi) = iv.hi {
-                bound = bound.max(hi);
-            }
-        }
-        match (iv, is_ev) {
-            (Some(iv), true) => evs.push(Ev {
-                conj: c,
-                iv,
-                s,
-                sat,
-            }),
-            _ => invs.push(Inv {
-                conj: c,
-                iv,
-                s,
-                sat,
-            }),
-        }
-    }
+    let (invs, evs, bound) = classify(f, &ag.props, cells);
     if invs.is_empty() && evs.is_empty() {
         return d;
     }
@@ -442,37 +410,95 @@ fn explain_inner(
             }
             broken(&ctx, ag, &all, mu, &cand, d)
         }
-        Reach::Periodic { v } => {
-            for ev in &evs {
-                let Some(facts) = ev_facts(&ctx, ev, &v) else {
-                    continue;
-                };
-                if facts.in_window {
-                    continue;
-                }
-                // The invariances that change the answer for this eventuality.
-                let mut relevant = Vec::new();
-                for (j, inv) in invs.iter().enumerate() {
-                    let others: Vec<&Inv> = invs
-                        .iter()
-                        .enumerate()
-                        .filter(|&(k, _)| k != j)
-                        .map(|(_, x)| x)
-                        .collect();
-                    let same = match reach(&ctx, &others, bound_steps) {
-                        Reach::Periodic { v: v2 } => ev_facts(&ctx, ev, &v2).as_ref() == Some(&facts),
-                        _ => false,
-                    };
-                    if !same {
-                        relevant.push(inv);
-                    }
-                }
+        Reach::Periodic { v } => match unmet_eventuality(&ctx, &invs, &evs, &v, bound_steps) {
+            Some((ev, facts, relevant)) => {
                 *spot = ev_spot(&ctx, ev, &v);
-                return eventuality(model, &ctx, ag, ev, &facts, &relevant, d);
+                eventuality(model, &ctx, ag, ev, &facts, &relevant, d)
             }
-            d
+            None => d,
+        },
+    }
+}
+
+/// The conjuncts of `f` with a state formula the analysis evaluates: the invariances (and
+/// bare state formulas), the eventualities, and the largest bound of their intervals.
+fn classify<'f>(
+    f: &'f Formula,
+    props: &[Proposition],
+    cells: &[Hex],
+) -> (Vec<Inv<'f>>, Vec<Ev<'f>>, Q) {
+    let mut invs: Vec<Inv> = Vec::new();
+    let mut evs: Vec<Ev> = Vec::new();
+    let mut bound = Q::from_integer(0);
+    for c in conjuncts(f) {
+        let (iv, s, is_ev) = match &c.kind {
+            FormulaKind::Always(iv, s) => (Some(iv), s.as_ref(), false),
+            FormulaKind::Eventually(iv, s) => (Some(iv), s.as_ref(), true),
+            _ => (None, c, false),
+        };
+        let Some(sat) = sat(s, props, cells) else {
+            continue;
+        };
+        if let Some(iv) = iv {
+            bound = bound.max(iv.lo);
+            if let Some(hi) = iv.hi {
+                bound = bound.max(hi);
+            }
+        }
+        match (iv, is_ev) {
+            (Some(iv), true) => evs.push(Ev {
+                conj: c,
+                iv,
+                s,
+                sat,
+            }),
+            _ => invs.push(Inv {
+                conj: c,
+                iv,
+                s,
+                sat,
+            }),
         }
     }
+    (invs, evs, bound)
+}
+
+/// The first eventuality of `evs` that the viable sets `v` leave unmet in its window, with
+/// its facts and the invariances that change the answer for it.
+fn unmet_eventuality<'e, 'f>(
+    ctx: &Ctx,
+    invs: &'e [Inv<'f>],
+    evs: &'e [Ev<'f>],
+    v: &[Vec<bool>],
+    bound_steps: usize,
+) -> Option<(&'e Ev<'f>, EvFacts, Vec<&'e Inv<'f>>)> {
+    for ev in evs {
+        let Some(facts) = ev_facts(ctx, ev, v) else {
+            continue;
+        };
+        if facts.in_window {
+            continue;
+        }
+        // The invariances that change the answer for this eventuality.
+        let mut relevant = Vec::new();
+        for (j, inv) in invs.iter().enumerate() {
+            let others: Vec<&Inv> = invs
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| k != j)
+                .map(|(_, x)| x)
+                .collect();
+            let same = match reach(ctx, &others, bound_steps) {
+                Reach::Periodic { v: v2 } => ev_facts(ctx, ev, &v2).as_ref() == Some(&facts),
+                _ => false,
+            };
+            if !same {
+                relevant.push(inv);
+            }
+        }
+        return Some((ev, facts, relevant));
+    }
+    None
 }
 
 /// An invariance that must be broken at step `mu`.
