@@ -141,55 +141,14 @@ pub fn run(args: &Args) -> i32 {
     // `max_seconds` bounds the whole run, from here: the tasks' checks below included.
     let start = std::time::Instant::now();
     let color = std::io::stderr().is_terminal();
-    let input = match common::read_input(&args.file) {
-        Ok(i) => i,
-        Err(d) => {
-            let out = Out {
-                args,
-                name: args.file.display().to_string(),
-                text: String::new(),
-                color,
-            };
-            if args.format == Format::Text {
-                eprintln!("mitlc synth: {}", d.message);
-                return 2;
-            }
-            return out.fail("io_error", &[*d], 2);
-        }
+    let out = match open(args, color) {
+        Ok(out) => out,
+        Err(code) => return code,
     };
-    let out = Out {
-        args,
-        name: input.name,
-        text: input.text,
-        color,
+    let (model, diags) = match checked_model(&out, start) {
+        Ok(x) => x,
+        Err(code) => return code,
     };
-    if let Some(d) = input.encoding {
-        return out.fail("invalid", &[d], 1);
-    }
-    let mut checked = check::check_with(&out.text, &overrides(args));
-    if let Some(m) = &checked.model {
-        // A task no timed word satisfies is explained before any ROCP is solved.
-        let budget =
-            mitlc::mitl::Budget::new(start, m.limits.max_seconds.value, m.limits.max_memory.value);
-        checked
-            .diagnostics
-            .extend(check::check_tasks_within(m, &budget));
-        diag::sort(&mut checked.diagnostics);
-        // Class 1 with class 5: a minimal unsatisfiable subset of a conjunction, after the
-        // E0410 it explains.
-        let subsets = mitlc::explain::unsatisfiable_tasks_within(m, &checked.diagnostics, &budget);
-        checked.diagnostics.extend(subsets);
-    }
-    let mut diags = checked.diagnostics;
-    let model = match checked.model {
-        Some(m) if !diag::has_errors(&diags) => m,
-        _ => return out.fail("invalid", &diags, 1),
-    };
-    // Warnings of the check: on stderr now in text mode, in the envelope at the end in JSON.
-    if args.format == Format::Text && !diags.is_empty() {
-        eprint!("{}", render::render(&out.name, &out.text, &diags, color));
-        diags.clear();
-    }
     // The progress display: on stderr when it is a terminal, never quiet or in JSON mode.
     let display = super::progress::Display::start(
         !args.quiet && args.format == Format::Text && std::io::stderr().is_terminal(),
@@ -211,7 +170,7 @@ pub fn run(args: &Args) -> i32 {
         )),
         _ => None,
     };
-    let (mut explained, focus) = match explanation {
+    let (explained, focus) = match explanation {
         Some(e) => (e.diagnostics, e.focus),
         None => (Vec::new(), mitlc::explain::Focus::default()),
     };
@@ -220,72 +179,171 @@ pub fn run(args: &Args) -> i32 {
     }
     let t_explain = t0.elapsed().as_secs_f64();
     if args.timings {
-        let t = &res.timings;
-        eprintln!(
-            "timings: tba {:.3} s, compile {:.3} s, search (with ROCPs) {:.3} s, validation {:.3} s, explanation {:.3} s, total {:.3} s",
-            t.tba, t.compile, t.search, t.validation, t_explain, t.total + t_explain
-        );
-        let s = &res.stats;
-        eprintln!(
-            "counts: {} ROCPs solved, {} cache hits, {} blocked, {} solver failures, {} product states, {} rounds",
-            s.rocps_solved, s.cache_hits, s.blocked, s.solver_failures, s.product_states, s.rounds
-        );
+        print_timings(&res, t_explain);
     }
-    let fail = |status: &str, found: Vec<Diagnostic>| {
-        // No plan: the picture of what the explanation is about, before any output.
-        if let Some(path) = &args.svg {
-            let caption = found
-                .first()
-                .map(|d| format!("{}: {}", d.code, d.message))
-                .unwrap_or_default();
-            let svg = mitlc::emit::svg_no_plan(&model, &focus.view(caption));
-            if let Err(e) = common::write_atomic(path, svg.as_bytes()) {
-                eprintln!("mitlc synth: cannot write `{}`: {e}", path.display());
-                return 2;
-            }
-        }
-        let code = if found.iter().any(|d| INTERNAL.contains(&d.code)) {
-            2
-        } else {
-            1
-        };
-        let mut all = diags.clone();
-        all.extend(found.into_iter().map(|d| cite_flags(d, args)));
-        out.fail(status, &all, code)
-    };
+    let ended =
+        |status: &str, found: Vec<Diagnostic>| no_plan(&out, &model, &focus, &diags, status, found);
     match &res.outcome {
         SynthOutcome::Validated {
             plan,
             validation,
             invalidated,
-        } => {
-            let report =
-                synth::report::plan_report(&model, plan, validation, invalidated, &res.stats);
-            // The picture first: if it cannot be written, the run fails with nothing on stdout.
-            if let Some(path) = &args.svg {
-                let svg = mitlc::emit::svg_timed(
-                    &model,
-                    plan,
-                    &validation.trajectories,
-                    &validation.times,
-                );
-                if let Err(e) = common::write_atomic(path, svg.as_bytes()) {
-                    eprintln!("mitlc synth: cannot write `{}`: {e}", path.display());
-                    return 2;
-                }
-            }
-            match args.format {
-                Format::Text => {
-                    let mut s = mitlc::emit::text(&model, plan);
-                    s.push_str(&synth::report::validation_text(&report, &res.stats));
-                    print!("{s}");
-                    0
-                }
-                Format::Json => out.envelope("ok", &diags, 0, Some(&report)),
-            }
-        }
-        SynthOutcome::NoPlan { .. } => fail("no_plan", std::mem::take(&mut explained)),
-        SynthOutcome::Limit { diagnostic } => fail("limit", vec![diagnostic.clone()]),
-        SynthOutcome::Error { diagnostics } => fail("error", diagnostics.clone()),
+        } => print_plan(
+            &out,
+            &model,
+            &res.stats,
+            plan,
+            validation,
+            invalidated,
+            &diags,
+        ),
+        SynthOutcome::NoPlan { .. } => ended("no_plan", explained),
+        SynthOutcome::Limit { diagnostic } => ended("limit", vec![diagnostic.clone()]),
+        SynthOutcome::Error { diagnostics } => ended("error", diagnostics.clone()),
     }
+}
+
+/// The input read; `Err`: the exit status when it cannot be.
+fn open(args: &Args, color: bool) -> Result<Out<'_>, i32> {
+    let input = match common::read_input(&args.file) {
+        Ok(i) => i,
+        Err(d) => {
+            let out = Out {
+                args,
+                name: args.file.display().to_string(),
+                text: String::new(),
+                color,
+            };
+            if args.format == Format::Text {
+                eprintln!("mitlc synth: {}", d.message);
+                return Err(2);
+            }
+            return Err(out.fail("io_error", &[*d], 2));
+        }
+    };
+    let out = Out {
+        args,
+        name: input.name,
+        text: input.text,
+        color,
+    };
+    if let Some(d) = input.encoding {
+        return Err(out.fail("invalid", &[d], 1));
+    }
+    Ok(out)
+}
+
+/// The checked model and the check's diagnostics still to report (the warnings, in JSON
+/// mode; in text mode they are on stderr now); `Err`: the exit status of an invalid spec.
+fn checked_model(
+    out: &Out<'_>,
+    start: std::time::Instant,
+) -> Result<(mitlc::model::Model, Vec<Diagnostic>), i32> {
+    let args = out.args;
+    let mut checked = check::check_with(&out.text, &overrides(args));
+    if let Some(m) = &checked.model {
+        // A task no timed word satisfies is explained before any ROCP is solved.
+        let budget =
+            mitlc::mitl::Budget::new(start, m.limits.max_seconds.value, m.limits.max_memory.value);
+        checked
+            .diagnostics
+            .extend(check::check_tasks_within(m, &budget));
+        diag::sort(&mut checked.diagnostics);
+        // Class 1 with class 5: a minimal unsatisfiable subset of a conjunction, after the
+        // E0410 it explains.
+        let subsets = mitlc::explain::unsatisfiable_tasks_within(m, &checked.diagnostics, &budget);
+        checked.diagnostics.extend(subsets);
+    }
+    let mut diags = checked.diagnostics;
+    let model = match checked.model {
+        Some(m) if !diag::has_errors(&diags) => m,
+        _ => return Err(out.fail("invalid", &diags, 1)),
+    };
+    // Warnings of the check: on stderr now in text mode, in the envelope at the end in JSON.
+    if args.format == Format::Text && !diags.is_empty() {
+        eprint!(
+            "{}",
+            render::render(&out.name, &out.text, &diags, out.color)
+        );
+        diags.clear();
+    }
+    Ok((model, diags))
+}
+
+/// `--timings`: the wall-clock time of each stage and the run's counts, on stderr.
+fn print_timings(res: &synth::SynthResult, t_explain: f64) {
+    let t = &res.timings;
+    eprintln!(
+        "timings: tba {:.3} s, compile {:.3} s, search (with ROCPs) {:.3} s, validation {:.3} s, explanation {:.3} s, total {:.3} s",
+        t.tba, t.compile, t.search, t.validation, t_explain, t.total + t_explain
+    );
+    let s = &res.stats;
+    eprintln!(
+        "counts: {} ROCPs solved, {} cache hits, {} blocked, {} solver failures, {} product states, {} rounds",
+        s.rocps_solved, s.cache_hits, s.blocked, s.solver_failures, s.product_states, s.rounds
+    );
+}
+
+/// A validated plan: the picture (`--svg`), then the plan on stdout (text or the envelope).
+fn print_plan(
+    out: &Out<'_>,
+    model: &mitlc::model::Model,
+    stats: &synth::SynthStats,
+    plan: &mitlc::search::Plan,
+    validation: &mitlc::validate::Validation,
+    invalidated: &[synth::Invalidated],
+    diags: &[Diagnostic],
+) -> i32 {
+    let report = synth::report::plan_report(model, plan, validation, invalidated, stats);
+    // The picture first: if it cannot be written, the run fails with nothing on stdout.
+    if let Some(path) = &out.args.svg {
+        let svg = mitlc::emit::svg_timed(model, plan, &validation.trajectories, &validation.times);
+        if let Err(e) = common::write_atomic(path, svg.as_bytes()) {
+            eprintln!("mitlc synth: cannot write `{}`: {e}", path.display());
+            return 2;
+        }
+    }
+    match out.args.format {
+        Format::Text => {
+            let mut s = mitlc::emit::text(model, plan);
+            s.push_str(&synth::report::validation_text(&report, stats));
+            print!("{s}");
+            0
+        }
+        Format::Json => out.envelope("ok", diags, 0, Some(&report)),
+    }
+}
+
+/// A run without a plan (`status`: no plan, a limit, an error), with the diagnostics `found`:
+/// the picture of what the explanation is about (`--svg`), before any output, then the check's
+/// diagnostics and `found`.
+fn no_plan(
+    out: &Out<'_>,
+    model: &mitlc::model::Model,
+    focus: &mitlc::explain::Focus,
+    diags: &[Diagnostic],
+    status: &str,
+    found: Vec<Diagnostic>,
+) -> i32 {
+    let args = out.args;
+    // No plan: the picture of what the explanation is about, before any output.
+    if let Some(path) = &args.svg {
+        let caption = found
+            .first()
+            .map(|d| format!("{}: {}", d.code, d.message))
+            .unwrap_or_default();
+        let svg = mitlc::emit::svg_no_plan(model, &focus.view(caption));
+        if let Err(e) = common::write_atomic(path, svg.as_bytes()) {
+            eprintln!("mitlc synth: cannot write `{}`: {e}", path.display());
+            return 2;
+        }
+    }
+    let code = if found.iter().any(|d| INTERNAL.contains(&d.code)) {
+        2
+    } else {
+        1
+    };
+    let mut all = diags.to_vec();
+    all.extend(found.into_iter().map(|d| cite_flags(d, args)));
+    out.fail(status, &all, code)
 }
