@@ -85,109 +85,16 @@ fn parse_dir(s: &str) -> Option<Dir> {
 pub fn run(args: &Args) -> i32 {
     let color = std::io::stderr().is_terminal();
     let json = args.format == Format::Json;
-    let input = match super::common::read_input(&args.file) {
-        Ok(i) => i,
-        Err(d) => {
-            if json {
-                return envelope(&args.file.display().to_string(), "io_error", 2, &[*d], None);
-            }
-            eprintln!("mitlc lower: {}", d.message);
-            return 2;
-        }
+    let (name, src, model) = match load(args, color) {
+        Ok(x) => x,
+        Err(code) => return code,
     };
-    let (name, src) = (input.name, input.text);
-    if let Some(d) = input.encoding {
-        if json {
-            return envelope(&name, "invalid", 1, &[d], None);
-        }
-        eprint!("{}", render::render(&name, &src, &[d], color));
-        return 1;
-    }
-    let out = check::check_with(&src, &super::common::overrides());
-    if diag::has_errors(&out.diagnostics) {
-        if json {
-            return envelope(&name, "invalid", 1, &out.diagnostics, None);
-        }
-        eprint!("{}", render::render(&name, &src, &out.diagnostics, color));
-        return 1;
-    }
-    let Some(model) = out.model else { return 1 };
-    let Some(i) = model.agents.iter().position(|a| a.name == args.agent) else {
-        let names: Vec<&str> = model.agents.iter().map(|a| a.name.as_str()).collect();
-        eprintln!(
-            "mitlc lower: no agent `{}` (the agents are {})",
-            args.agent,
-            names.join(", ")
-        );
-        return 2;
+    let tr = match transition(args, &model) {
+        Ok(t) => t,
+        Err(code) => return code,
     };
+    let i = tr.agent;
     let ag = &model.agents[i];
-    let cell = match &args.cell {
-        None => ag.start_cell,
-        Some(s) => match parse_cell(s) {
-            Some(h) => h,
-            None => {
-                eprintln!("mitlc lower: `--cell {s}` is not `Q,R` with integers Q and R");
-                return 2;
-            }
-        },
-    };
-    if args.from_start && cell != ag.start_cell {
-        eprintln!(
-            "mitlc lower: `--from-start` starts `{}` at its start position, in cell {}; `--cell {}` names another cell (give one of the two, or `--cell` with the start cell)",
-            ag.name,
-            ag.start_cell,
-            args.cell.as_deref().unwrap_or_default()
-        );
-        return 2;
-    }
-    let Some(dir) = parse_dir(&args.dir) else {
-        eprintln!(
-            "mitlc lower: `--dir {}` is not one of N, NE, SE, S, SW, NW or 1..6",
-            args.dir
-        );
-        return 2;
-    };
-    let context: Vec<Hex> = match &args.neighbours {
-        None => ag
-            .neighbours
-            .iter()
-            .map(|&j| model.agents[j].start_cell)
-            .collect(),
-        Some(s) => {
-            let cells: Option<Vec<Hex>> = s
-                .split(';')
-                .filter(|x| !x.trim().is_empty())
-                .map(parse_cell)
-                .collect();
-            match cells {
-                Some(c) if c.len() == ag.neighbours.len() => c,
-                _ => {
-                    eprintln!(
-                        "mitlc lower: `--neighbours` needs {} cells `Q,R` separated by `;` (the neighbours of `{}` in order: {})",
-                        ag.neighbours.len(),
-                        ag.name,
-                        ag.neighbours.iter().map(|&j| model.agents[j].name.as_str()).collect::<Vec<_>>().join(", ")
-                    );
-                    return 2;
-                }
-            }
-        }
-    };
-    let (x0, nbr_pos): ([f64; 2], Vec<[f64; 2]>) = if args.from_start {
-        (
-            ag.start,
-            ag.neighbours
-                .iter()
-                .map(|&j| model.agents[j].start)
-                .collect(),
-        )
-    } else {
-        (
-            model.grid.center(cell),
-            context.iter().map(|c| model.grid.center(*c)).collect(),
-        )
-    };
     let compiled: Vec<Compiled> = model.agents.iter().map(Compiled::for_agent).collect();
     let fail = |d: Diagnostic| {
         if json {
@@ -199,8 +106,10 @@ pub fn run(args: &Args) -> i32 {
         );
         1
     };
+    let (cell, dir, x0) = (tr.cell, tr.dir, tr.x0);
     let tight =
-        match mitlc::synth::oracle::tightening(&model, &compiled, i, cell, dir, &context, x0, 0) {
+        match mitlc::synth::oracle::tightening(&model, &compiled, i, cell, dir, &tr.context, x0, 0)
+        {
             Ok(t) => t,
             Err(e) => {
                 return fail(
@@ -215,7 +124,7 @@ pub fn run(args: &Args) -> i32 {
                 )
             }
         };
-    let p = match rocp::build(&model, i, x0, cell, dir, 0, &nbr_pos, tight) {
+    let p = match rocp::build(&model, i, x0, cell, dir, 0, &tr.nbr_pos, tight) {
         Ok(p) => p,
         Err(d) => return fail(d),
     };
@@ -240,27 +149,9 @@ pub fn run(args: &Args) -> i32 {
         );
     }
     match args.emit {
-        Emit::Json => {
-            let mut v = rocp::instance_json(&p, &dyn_text);
-            // The names `f` uses for the neighbours, with their slots in `neighbours`.
-            let slots: serde_json::Map<String, serde_json::Value> = names
-                .iter()
-                .enumerate()
-                .map(|(k, n)| (n.to_string(), serde_json::json!(k)))
-                .collect();
-            v["dynamics"]["neighbour_slots"] = serde_json::Value::Object(slots);
-            v["solution"] = rocp::report::solution_json(&outcome);
-            match serde_json::to_string_pretty(&v) {
-                Ok(s) => println!("{s}"),
-                Err(e) => {
-                    eprintln!("mitlc lower: internal error: {e}");
-                    return 2;
-                }
-            }
-            0
-        }
+        Emit::Json => print_instance(&p, &dyn_text, &names, &outcome),
         Emit::Text => {
-            let mut s = header(
+            let s = header(
                 ag,
                 &names,
                 &dyn_text,
@@ -268,40 +159,241 @@ pub fn run(args: &Args) -> i32 {
                 &model,
                 cell,
                 dir,
-                &context,
+                &tr.context,
             );
-            s.push_str(&rocp::report_text(&p, &outcome));
-            let (what, code, diag) = match outcome {
-                rocp::Outcome::Feasible(_) => ("feasible", 0, None),
-                rocp::Outcome::Infeasible(inf) => (
-                    "infeasible",
-                    1,
-                    Some(rocp::explain_infeasible(&model, i, &p, &inf)),
-                ),
-                rocp::Outcome::SolverFailure { status, iterations } => (
-                    "solver_failure",
-                    2,
-                    Some(rocp::report::explain_solver_failure(
-                        &model, i, &p, &status, iterations,
-                    )),
-                ),
+            let solved = Solution {
+                name: &name,
+                src: &src,
+                color,
+                json,
             };
-            let diags: Vec<Diagnostic> = diag.into_iter().collect();
-            if json {
-                let solved = Solved {
-                    instance: rocp::instance_json(&p, &dyn_text),
-                    outcome: what,
-                    report: s,
-                };
-                let status = if code == 0 { "ok" } else { what };
-                return envelope(&name, status, code, &diags, Some(solved));
-            }
-            print!("{s}");
-            if !diags.is_empty() {
-                eprint!("{}", render::render(&name, &src, &diags, color));
-            }
-            code
+            solved.report(&model, i, &p, &dyn_text, s, outcome)
         }
+    }
+}
+
+/// The spec read and checked; `Err`: the exit status when it cannot be, or is invalid.
+fn load(args: &Args, color: bool) -> Result<(String, String, mitlc::model::Model), i32> {
+    let json = args.format == Format::Json;
+    let input = match super::common::read_input(&args.file) {
+        Ok(i) => i,
+        Err(d) => {
+            if json {
+                return Err(envelope(
+                    &args.file.display().to_string(),
+                    "io_error",
+                    2,
+                    &[*d],
+                    None,
+                ));
+            }
+            eprintln!("mitlc lower: {}", d.message);
+            return Err(2);
+        }
+    };
+    let (name, src) = (input.name, input.text);
+    if let Some(d) = input.encoding {
+        if json {
+            return Err(envelope(&name, "invalid", 1, &[d], None));
+        }
+        eprint!("{}", render::render(&name, &src, &[d], color));
+        return Err(1);
+    }
+    let out = check::check_with(&src, &super::common::overrides());
+    if diag::has_errors(&out.diagnostics) {
+        if json {
+            return Err(envelope(&name, "invalid", 1, &out.diagnostics, None));
+        }
+        eprint!("{}", render::render(&name, &src, &out.diagnostics, color));
+        return Err(1);
+    }
+    let Some(model) = out.model else {
+        return Err(1);
+    };
+    Ok((name, src, model))
+}
+
+/// The transition the command line names, and where its ROCP starts.
+struct Transition {
+    agent: usize,
+    cell: Hex,
+    dir: Dir,
+    /// The neighbours' cells, in `Agent::neighbours` order.
+    context: Vec<Hex>,
+    /// The agent's and the neighbours' initial positions.
+    x0: [f64; 2],
+    nbr_pos: Vec<[f64; 2]>,
+}
+
+/// The transition of `--agent`, `--cell`, `--dir`, `--neighbours`, `--from-start`; `Err`: the
+/// exit status of a usage error (reported).
+fn transition(args: &Args, model: &mitlc::model::Model) -> Result<Transition, i32> {
+    let Some(i) = model.agents.iter().position(|a| a.name == args.agent) else {
+        let names: Vec<&str> = model.agents.iter().map(|a| a.name.as_str()).collect();
+        eprintln!(
+            "mitlc lower: no agent `{}` (the agents are {})",
+            args.agent,
+            names.join(", ")
+        );
+        return Err(2);
+    };
+    let ag = &model.agents[i];
+    let cell = match &args.cell {
+        None => ag.start_cell,
+        Some(s) => match parse_cell(s) {
+            Some(h) => h,
+            None => {
+                eprintln!("mitlc lower: `--cell {s}` is not `Q,R` with integers Q and R");
+                return Err(2);
+            }
+        },
+    };
+    if args.from_start && cell != ag.start_cell {
+        eprintln!(
+            "mitlc lower: `--from-start` starts `{}` at its start position, in cell {}; `--cell {}` names another cell (give one of the two, or `--cell` with the start cell)",
+            ag.name,
+            ag.start_cell,
+            args.cell.as_deref().unwrap_or_default()
+        );
+        return Err(2);
+    }
+    let Some(dir) = parse_dir(&args.dir) else {
+        eprintln!(
+            "mitlc lower: `--dir {}` is not one of N, NE, SE, S, SW, NW or 1..6",
+            args.dir
+        );
+        return Err(2);
+    };
+    let context: Vec<Hex> = match &args.neighbours {
+        None => ag
+            .neighbours
+            .iter()
+            .map(|&j| model.agents[j].start_cell)
+            .collect(),
+        Some(s) => {
+            let cells: Option<Vec<Hex>> = s
+                .split(';')
+                .filter(|x| !x.trim().is_empty())
+                .map(parse_cell)
+                .collect();
+            match cells {
+                Some(c) if c.len() == ag.neighbours.len() => c,
+                _ => {
+                    eprintln!(
+                        "mitlc lower: `--neighbours` needs {} cells `Q,R` separated by `;` (the neighbours of `{}` in order: {})",
+                        ag.neighbours.len(),
+                        ag.name,
+                        ag.neighbours.iter().map(|&j| model.agents[j].name.as_str()).collect::<Vec<_>>().join(", ")
+                    );
+                    return Err(2);
+                }
+            }
+        }
+    };
+    let (x0, nbr_pos): ([f64; 2], Vec<[f64; 2]>) = if args.from_start {
+        (
+            ag.start,
+            ag.neighbours
+                .iter()
+                .map(|&j| model.agents[j].start)
+                .collect(),
+        )
+    } else {
+        (
+            model.grid.center(cell),
+            context.iter().map(|c| model.grid.center(*c)).collect(),
+        )
+    };
+    Ok(Transition {
+        agent: i,
+        cell,
+        dir,
+        context,
+        x0,
+        nbr_pos,
+    })
+}
+
+/// `--emit json`: the instance and its solution (docs/rocp-json.md) on stdout.
+fn print_instance(
+    p: &rocp::Problem,
+    dyn_text: &str,
+    names: &[&str],
+    outcome: &rocp::Outcome,
+) -> i32 {
+    let mut v = rocp::instance_json(p, dyn_text);
+    // The names `f` uses for the neighbours, with their slots in `neighbours`.
+    let slots: serde_json::Map<String, serde_json::Value> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| (n.to_string(), serde_json::json!(k)))
+        .collect();
+    v["dynamics"]["neighbour_slots"] = serde_json::Value::Object(slots);
+    v["solution"] = rocp::report::solution_json(outcome);
+    match serde_json::to_string_pretty(&v) {
+        Ok(s) => println!("{s}"),
+        Err(e) => {
+            eprintln!("mitlc lower: internal error: {e}");
+            return 2;
+        }
+    }
+    0
+}
+
+/// Where the text report goes: the input (for the diagnostics) and the output form.
+struct Solution<'a> {
+    name: &'a str,
+    src: &'a str,
+    color: bool,
+    json: bool,
+}
+
+impl Solution<'_> {
+    /// The text report (`head`, then the solution), with the diagnostic of an infeasible or
+    /// failed solve: on stdout and stderr, or in the envelope; the exit status.
+    fn report(
+        &self,
+        model: &mitlc::model::Model,
+        i: usize,
+        p: &rocp::Problem,
+        dyn_text: &str,
+        mut s: String,
+        outcome: rocp::Outcome,
+    ) -> i32 {
+        s.push_str(&rocp::report_text(p, &outcome));
+        let (what, code, diag) = match outcome {
+            rocp::Outcome::Feasible(_) => ("feasible", 0, None),
+            rocp::Outcome::Infeasible(inf) => (
+                "infeasible",
+                1,
+                Some(rocp::explain_infeasible(model, i, p, &inf)),
+            ),
+            rocp::Outcome::SolverFailure { status, iterations } => (
+                "solver_failure",
+                2,
+                Some(rocp::report::explain_solver_failure(
+                    model, i, p, &status, iterations,
+                )),
+            ),
+        };
+        let diags: Vec<Diagnostic> = diag.into_iter().collect();
+        if self.json {
+            let solved = Solved {
+                instance: rocp::instance_json(p, dyn_text),
+                outcome: what,
+                report: s,
+            };
+            let status = if code == 0 { "ok" } else { what };
+            return envelope(self.name, status, code, &diags, Some(solved));
+        }
+        print!("{s}");
+        if !diags.is_empty() {
+            eprint!(
+                "{}",
+                render::render(self.name, self.src, &diags, self.color)
+            );
+        }
+        code
     }
 }
 
