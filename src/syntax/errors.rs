@@ -302,6 +302,44 @@ fn in_agent(src: &str, start: usize) -> bool {
 /// item being parsed starts.
 pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) -> Diagnostic {
     let pos = error_pos(base, e).min(src.len());
+    let mut expected = expected_of(src, item_start, e);
+    let (found_text, found_span) = found(src, pos);
+    let at = At {
+        src,
+        pos,
+        item_start,
+        found_text,
+        found_span,
+    };
+
+    if let Some(d) = unknown_char(&at)
+        .or_else(|| infinity(&at, &expected))
+        .or_else(|| keyword_as_name(&at, &expected))
+        .or_else(|| unknown_item(&at, &expected))
+    {
+        return d;
+    }
+    let list = expected_list(&mut expected);
+    if let Some(d) = end_of_input(&at, &list) {
+        return d;
+    }
+    if expected.contains(&Expect::Semi) {
+        return missing_semi(&at, &list);
+    }
+    unexpected(&at, &expected, &list)
+}
+
+/// Where a syntax error is and what was found there: what the steps of [`syntax_error`] share.
+struct At<'a> {
+    src: &'a str,
+    pos: usize,
+    item_start: usize,
+    found_text: String,
+    found_span: Span,
+}
+
+/// What pest expected at the error, in the language's words.
+fn expected_of(src: &str, item_start: usize, e: &Error<Rule>) -> BTreeSet<Expect> {
     let agent = in_agent(src, item_start);
     let mut expected: BTreeSet<Expect> = BTreeSet::new();
     if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
@@ -311,17 +349,21 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
             }
         }
     }
-    let (found_text, found_span) = found(src, pos);
+    expected
+}
 
-    // Unknown character.
-    if let Some(c) = src.get(pos..).and_then(|r| r.chars().next()) {
-        if !is_known_char(c) {
-            return Diagnostic::error("E0004", format!("unexpected character `{c}`"))
-                .at(found_span, "not part of the language")
-                .with_note("comments start with `//` or `/*`");
-        }
-    }
-    // `inf` or `∞` where a value is expected: only interval bounds of formulas may be infinite.
+/// Unknown character.
+fn unknown_char(at: &At) -> Option<Diagnostic> {
+    let c = at.src.get(at.pos..).and_then(|r| r.chars().next())?;
+    (!is_known_char(c)).then(|| {
+        Diagnostic::error("E0004", format!("unexpected character `{c}`"))
+            .at(at.found_span, "not part of the language")
+            .with_note("comments start with `//` or `/*`")
+    })
+}
+
+/// `inf` or `∞` where a value is expected: only interval bounds of formulas may be infinite.
+fn infinity(at: &At, expected: &BTreeSet<Expect>) -> Option<Diagnostic> {
     let in_formula = [
         Expect::Bound,
         Expect::Interval,
@@ -332,57 +374,61 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
     .iter()
     .any(|x| expected.contains(x));
     // (Where a name is expected, `inf` is a keyword used as a name: E0006 below.)
-    if !in_formula && !expected.contains(&Expect::Name) {
-        if let Some(span) = infinity_at(src, item_start, pos) {
-            let mut d = Diagnostic::error(
-                "E0010",
-                "a finite number is required here, not infinity",
-            )
-            .at(span, "infinite")
-            .with_note(
-                "`inf` and `∞` may only close an interval of a formula, as in `F[0, inf) p`",
-            );
-            if let Some(c) = statement_context(src, item_start, span.start) {
-                d = d.with_help(format!("give {c} as a finite number"));
-            }
-            return d;
-        }
+    if in_formula || expected.contains(&Expect::Name) {
+        return None;
     }
-    // A keyword where a name is expected.
-    if expected.contains(&Expect::Name) {
-        if let Some(w) = lex::word_at(src, pos) {
-            if KEYWORDS.contains(&w) {
-                return Diagnostic::error(
-                    "E0006",
-                    format!("`{w}` is a keyword and cannot be used as a name"),
-                )
-                .at(found_span, "keyword")
-                .with_help(format!("choose another name, e.g. `{w}_1`"));
-            }
-        }
+    let span = infinity_at(at.src, at.item_start, at.pos)?;
+    let mut d = Diagnostic::error("E0010", "a finite number is required here, not infinity")
+        .at(span, "infinite")
+        .with_note("`inf` and `∞` may only close an interval of a formula, as in `F[0, inf) p`");
+    if let Some(c) = statement_context(at.src, at.item_start, span.start) {
+        d = d.with_help(format!("give {c} as a finite number"));
     }
-    // An unknown word where an item is expected.
-    if expected.contains(&Expect::Item) && pos == item_start {
-        if let Some(w) = lex::word_at(src, pos) {
-            let mut d = Diagnostic::error("E0007", format!("unknown item `{w}`"))
-                .at(found_span, "not an item")
-                .with_note("a file is a sequence of items: `let`, `workspace`, `timing`, `controller`, `limits`, `region` and `agent`");
-            let items = [
-                "let",
-                "workspace",
-                "timing",
-                "controller",
-                "limits",
-                "region",
-                "agent",
-            ];
-            if let Some(s) = crate::check::names::suggest(w, items.iter().copied()) {
-                d = d.with_help(format!("did you mean `{s}`?"));
-            }
-            return d;
-        }
-    }
+    Some(d)
+}
 
+/// A keyword where a name is expected.
+fn keyword_as_name(at: &At, expected: &BTreeSet<Expect>) -> Option<Diagnostic> {
+    if !expected.contains(&Expect::Name) {
+        return None;
+    }
+    let w = lex::word_at(at.src, at.pos)?;
+    KEYWORDS.contains(&w).then(|| {
+        Diagnostic::error(
+            "E0006",
+            format!("`{w}` is a keyword and cannot be used as a name"),
+        )
+        .at(at.found_span, "keyword")
+        .with_help(format!("choose another name, e.g. `{w}_1`"))
+    })
+}
+
+/// An unknown word where an item is expected.
+fn unknown_item(at: &At, expected: &BTreeSet<Expect>) -> Option<Diagnostic> {
+    if !(expected.contains(&Expect::Item) && at.pos == at.item_start) {
+        return None;
+    }
+    let w = lex::word_at(at.src, at.pos)?;
+    let mut d = Diagnostic::error("E0007", format!("unknown item `{w}`"))
+        .at(at.found_span, "not an item")
+        .with_note("a file is a sequence of items: `let`, `workspace`, `timing`, `controller`, `limits`, `region` and `agent`");
+    let items = [
+        "let",
+        "workspace",
+        "timing",
+        "controller",
+        "limits",
+        "region",
+        "agent",
+    ];
+    if let Some(s) = crate::check::names::suggest(w, items.iter().copied()) {
+        d = d.with_help(format!("did you mean `{s}`?"));
+    }
+    Some(d)
+}
+
+/// The expected alternatives to list, with those another one covers dropped.
+fn expected_list(expected: &mut BTreeSet<Expect>) -> Vec<&'static str> {
     if expected.contains(&Expect::Statement) {
         expected.remove(&Expect::Key);
     }
@@ -396,59 +442,70 @@ pub fn syntax_error(src: &str, base: usize, item_start: usize, e: &Error<Rule>) 
     let structural = expected
         .iter()
         .any(|x| !matches!(x, Expect::Operator | Expect::FormulaOperator));
-    let list: Vec<&str> = expected
+    expected
         .iter()
         .filter(|x| !structural || !matches!(x, Expect::Operator | Expect::FormulaOperator))
         .map(|x| x.text())
-        .collect();
+        .collect()
+}
 
+/// The input ends inside an item.
+fn end_of_input(at: &At, list: &[&str]) -> Option<Diagnostic> {
+    let (src, pos, item_start) = (at.src, at.pos, at.item_start);
     let at_end = pos >= src.len() || src[pos..].trim().is_empty();
-    if at_end && item_start < src.len() {
-        let mut d = Diagnostic::error(
-            "E0005",
-            format!("unexpected end of input: expected {}", join_or(&list)),
-        )
-        .at(
-            Span::new(src.len().saturating_sub(1).max(item_start), src.len()),
-            "the input ends here",
+    if !(at_end && item_start < src.len()) {
+        return None;
+    }
+    let mut d = Diagnostic::error(
+        "E0005",
+        format!("unexpected end of input: expected {}", join_or(list)),
+    )
+    .at(
+        Span::new(src.len().saturating_sub(1).max(item_start), src.len()),
+        "the input ends here",
+    );
+    if let Some(w) = lex::word_at(src, item_start) {
+        d = d.with_label(
+            Span::new(item_start, item_start + w.len()),
+            format!("in this `{w}` item"),
         );
-        if let Some(w) = lex::word_at(src, item_start) {
-            d = d.with_label(
-                Span::new(item_start, item_start + w.len()),
-                format!("in this `{w}` item"),
-            );
-        }
-        return d;
     }
+    Some(d)
+}
 
-    if expected.contains(&Expect::Semi) {
-        let ctx = statement_context(src, item_start, pos);
-        let end = prev_token_end(src, item_start, pos);
-        let mut prev_start = end;
-        while prev_start > 0 && !src.is_char_boundary(prev_start - 1) {
-            prev_start -= 1;
-        }
-        let prev_start = prev_start.saturating_sub(1);
-        let msg = match ctx {
-            Some(c) => format!("expected `;` after {c}"),
-            None => "expected `;`".to_string(),
-        };
-        let mut d = Diagnostic::error("E0001", msg)
-            .at(Span::new(prev_start, end), "expected `;` after this")
-            .with_label(found_span, format!("found {found_text}"));
-        let others: Vec<&str> = list.iter().copied().filter(|s| *s != "`;`").collect();
-        if !others.is_empty() {
-            d = d.with_note(format!("or {} here", join_or(&others)));
-        }
-        return d;
+/// A missing `;` (pointed at after the previous token).
+fn missing_semi(at: &At, list: &[&str]) -> Diagnostic {
+    let (src, pos, item_start) = (at.src, at.pos, at.item_start);
+    let ctx = statement_context(src, item_start, pos);
+    let end = prev_token_end(src, item_start, pos);
+    let mut prev_start = end;
+    while prev_start > 0 && !src.is_char_boundary(prev_start - 1) {
+        prev_start -= 1;
     }
+    let prev_start = prev_start.saturating_sub(1);
+    let msg = match ctx {
+        Some(c) => format!("expected `;` after {c}"),
+        None => "expected `;`".to_string(),
+    };
+    let mut d = Diagnostic::error("E0001", msg)
+        .at(Span::new(prev_start, end), "expected `;` after this")
+        .with_label(at.found_span, format!("found {}", at.found_text));
+    let others: Vec<&str> = list.iter().copied().filter(|s| *s != "`;`").collect();
+    if !others.is_empty() {
+        d = d.with_note(format!("or {} here", join_or(&others)));
+    }
+    d
+}
 
+/// Anything else: what was expected and what was found.
+fn unexpected(at: &At, expected: &BTreeSet<Expect>, list: &[&str]) -> Diagnostic {
+    let (src, pos, item_start, found_text) = (at.src, at.pos, at.item_start, &at.found_text);
     let msg = if list.is_empty() {
         format!("unexpected {found_text}")
     } else {
-        format!("expected {}, found {found_text}", join_or(&list))
+        format!("expected {}, found {found_text}", join_or(list))
     };
-    let mut d = Diagnostic::error("E0001", msg).at(found_span, "unexpected here");
+    let mut d = Diagnostic::error("E0001", msg).at(at.found_span, "unexpected here");
     let item_kw = lex::word_at(src, pos)
         .is_some_and(|w| ["let", "workspace", "timing", "limits", "region", "agent"].contains(&w));
     if expected.contains(&Expect::RBrace) && item_kw && pos > item_start {
