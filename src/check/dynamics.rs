@@ -2,7 +2,7 @@
 
 use super::consts::{self, CVal, FUNCS};
 use super::Checker;
-use crate::ast::{BinOp, Expr, ExprKind};
+use crate::ast::{BinOp, Expr, ExprKind, Ident};
 use crate::diag::Diagnostic;
 use crate::model::{DynExpr, DynKind, Func, Ty};
 use crate::span::Span;
@@ -100,9 +100,53 @@ fn is_scalar_const(e: &Expr, cx: &Checker) -> bool {
     }
 }
 
+/// The drift of dynamics without terms besides `u`: the zero vector.
+fn zero_drift(span: Span) -> DynExpr {
+    let zero = |span| DynExpr {
+        kind: DynKind::Const(0.0),
+        ty: Ty::Scalar,
+        span,
+    };
+    DynExpr {
+        kind: DynKind::Vec(Box::new(zero(span)), Box::new(zero(span))),
+        ty: Ty::Vec2,
+        span,
+    }
+}
+
 impl<'a> Checker<'a> {
     /// Checks `dynamics = e` of agent `i` and returns the drift `f`.
     pub fn dynamics(&mut self, i: usize, e: &Expr) -> Option<DynExpr> {
+        if !self.dyn_depth_ok(e) {
+            return None;
+        }
+        let mut us = Vec::new();
+        inputs(e, &mut us);
+        let mut ts = Vec::new();
+        terms(e, true, &mut ts);
+        let mut ok = self.input_count_ok(e, &us);
+        let rest = self.input_terms(ts, us.len(), &mut ok);
+        // The drift: the remaining terms.
+        let f = self
+            .drift(i, rest, &mut ok)
+            .unwrap_or_else(|| zero_drift(e.span));
+        if ok && f.ty != Ty::Vec2 {
+            self.err(
+                Diagnostic::error(
+                    "E0207",
+                    "the drift `f` of the dynamics is a scalar, not a vector",
+                )
+                .at(f.span, "a scalar")
+                .with_note("ẋ ∈ R²: every term of the dynamics is a 2-vector")
+                .with_help("make a vector with `(A, B)`"),
+            );
+            ok = false;
+        }
+        ok.then_some(f)
+    }
+
+    /// Whether the dynamics are nested shallowly enough (E0220 if not).
+    fn dyn_depth_ok(&mut self, e: &Expr) -> bool {
         let d = depth(e);
         if d > MAX_DYN_DEPTH {
             self.err(
@@ -111,13 +155,13 @@ impl<'a> Checker<'a> {
                     .with_note(format!("at most {MAX_DYN_DEPTH} levels of operators"))
                     .with_help("name parts of it with `let`, or simplify it"),
             );
-            return None;
+            return false;
         }
-        let mut us = Vec::new();
-        inputs(e, &mut us);
-        let mut ts = Vec::new();
-        terms(e, true, &mut ts);
-        let mut ok = true;
+        true
+    }
+
+    /// Whether the input `u` (found at `us`) appears exactly once (E0208, E0209 if not).
+    fn input_count_ok(&mut self, e: &Expr, us: &[Span]) -> bool {
         match us.len() {
             0 => {
                 self.err(
@@ -126,9 +170,9 @@ impl<'a> Checker<'a> {
                         .with_note("dynamics have the form ẋ = f(x, neighbours) + u (eq. 1)")
                         .with_help("add `+ u`"),
                 );
-                ok = false;
+                false
             }
-            1 => {}
+            1 => true,
             _ => {
                 let mut d = Diagnostic::error("E0209", "the input `u` appears more than once")
                     .at(us[1], "again here")
@@ -140,9 +184,19 @@ impl<'a> Checker<'a> {
                     d = d.with_label(*s, "and here");
                 }
                 self.err(d);
-                ok = false;
+                false
             }
         }
+    }
+
+    /// The terms without `u`; the terms with it are checked to be `+ u` alone (E0210–E0212,
+    /// only when `u` appears once: `n_inputs` is how many times). Clears `ok` on an error.
+    fn input_terms<'e>(
+        &mut self,
+        ts: Vec<(bool, &'e Expr)>,
+        n_inputs: usize,
+        ok: &mut bool,
+    ) -> Vec<(bool, &'e Expr)> {
         let mut rest: Vec<(bool, &Expr)> = Vec::new();
         for (plus, t) in ts {
             let mut tu = Vec::new();
@@ -151,7 +205,7 @@ impl<'a> Checker<'a> {
                 rest.push((plus, t));
                 continue;
             }
-            if us.len() != 1 {
+            if n_inputs != 1 {
                 continue;
             }
             if is_u(t) {
@@ -162,7 +216,7 @@ impl<'a> Checker<'a> {
                             .with_note("dynamics have the form ẋ = f(x, neighbours) + u")
                             .with_help("write `+ u`; the sign of the input is part of the model"),
                     );
-                    ok = false;
+                    *ok = false;
                 }
                 continue;
             }
@@ -189,14 +243,18 @@ impl<'a> Checker<'a> {
                         .with_help("move `u` out as `... + u`"),
                 );
             }
-            ok = false;
+            *ok = false;
         }
-        // The drift: the remaining terms.
+        rest
+    }
+
+    /// The sum of the terms without `u` (`None` if there is none). Clears `ok` on an error.
+    fn drift(&mut self, i: usize, rest: Vec<(bool, &Expr)>, ok: &mut bool) -> Option<DynExpr> {
         let mut f: Option<DynExpr> = None;
         for (plus, t) in rest {
             let te = self.dyn_expr(i, t);
             let Some(te) = te else {
-                ok = false;
+                *ok = false;
                 continue;
             };
             let acc = match f.take() {
@@ -231,7 +289,7 @@ impl<'a> Checker<'a> {
                     .with_label(te.span, ty_name(te.ty))
                     .with_help("make a vector with `(A, B)`, or take a component with `.x`/`.y`"),
                 );
-                ok = false;
+                *ok = false;
                 f = Some(acc);
                 continue;
             }
@@ -244,34 +302,7 @@ impl<'a> Checker<'a> {
             };
             f = Some(DynExpr { kind, ty, span });
         }
-        let f = match f {
-            Some(f) => f,
-            None => {
-                let zero = |span| DynExpr {
-                    kind: DynKind::Const(0.0),
-                    ty: Ty::Scalar,
-                    span,
-                };
-                DynExpr {
-                    kind: DynKind::Vec(Box::new(zero(e.span)), Box::new(zero(e.span))),
-                    ty: Ty::Vec2,
-                    span: e.span,
-                }
-            }
-        };
-        if ok && f.ty != Ty::Vec2 {
-            self.err(
-                Diagnostic::error(
-                    "E0207",
-                    "the drift `f` of the dynamics is a scalar, not a vector",
-                )
-                .at(f.span, "a scalar")
-                .with_note("ẋ ∈ R²: every term of the dynamics is a 2-vector")
-                .with_help("make a vector with `(A, B)`"),
-            );
-            ok = false;
-        }
-        ok.then_some(f)
+        f
     }
 
     fn dyn_expr(&mut self, i: usize, e: &Expr) -> Option<DynExpr> {
@@ -293,39 +324,7 @@ impl<'a> Checker<'a> {
                 let ty = a.ty;
                 mk(DynKind::Neg(Box::new(a)), ty)
             }
-            ExprKind::Tuple(parts) => {
-                let typed: Vec<Option<DynExpr>> =
-                    parts.iter().map(|p| self.dyn_expr(i, p)).collect();
-                if parts.len() != 2 {
-                    self.err(
-                        Diagnostic::error(
-                            "E0214",
-                            format!("a vector has two components, found {}", parts.len()),
-                        )
-                        .at(span, "not a 2-vector")
-                        .with_note("positions are in R²"),
-                    );
-                    return None;
-                }
-                let mut it = typed.into_iter();
-                let (a, b) = (it.next().flatten()?, it.next().flatten()?);
-                let mut bad = false;
-                for c in [&a, &b] {
-                    if c.ty != Ty::Scalar {
-                        self.err(
-                            Diagnostic::error("E0206", "a component of a vector must be a scalar")
-                                .at(c.span, "a vector")
-                                .with_label(span, "in this vector")
-                                .with_help("take a component with `.x`/`.y`, or `norm(...)`"),
-                        );
-                        bad = true;
-                    }
-                }
-                if bad {
-                    return None;
-                }
-                mk(DynKind::Vec(Box::new(a), Box::new(b)), Ty::Vec2)
-            }
+            ExprKind::Tuple(parts) => self.dyn_tuple(i, parts, span),
             ExprKind::Comp(a, c) => {
                 let a = self.dyn_expr(i, a)?;
                 if a.ty != Ty::Vec2 {
@@ -359,104 +358,152 @@ impl<'a> Checker<'a> {
             }
             ExprKind::Bin(op, a, b) => {
                 let (a, b) = (self.dyn_expr(i, a), self.dyn_expr(i, b));
-                let (a, b) = (a?, b?);
-                match op {
-                    BinOp::Add | BinOp::Sub => {
-                        if a.ty != b.ty {
-                            self.err(
-                                Diagnostic::error(
-                                    "E0201",
-                                    format!(
-                                        "cannot {} {} and {}",
-                                        if *op == BinOp::Add { "add" } else { "subtract" },
-                                        ty_name(a.ty),
-                                        ty_name(b.ty)
-                                    ),
-                                )
-                                .at(span, "in this sum")
-                                .with_label(a.span, ty_name(a.ty))
-                                .with_label(b.span, ty_name(b.ty))
-                                .with_help("make a vector with `(A, B)`, or take a component with `.x`/`.y`"),
-                            );
-                            return None;
-                        }
-                        let ty = a.ty;
-                        let kind = if *op == BinOp::Add {
-                            DynKind::Add(Box::new(a), Box::new(b))
-                        } else {
-                            DynKind::Sub(Box::new(a), Box::new(b))
-                        };
-                        mk(kind, ty)
-                    }
-                    BinOp::Mul => {
-                        let ty = if a.ty == Ty::Vec2 || b.ty == Ty::Vec2 {
-                            Ty::Vec2
-                        } else {
-                            Ty::Scalar
-                        };
-                        mk(DynKind::Mul(Box::new(a), Box::new(b)), ty)
-                    }
-                    _ => {
-                        if a.ty == Ty::Scalar && b.ty == Ty::Vec2 {
-                            self.err(
-                                Diagnostic::error("E0202", "cannot divide a scalar by a vector")
-                                    .at(span, "scalar / vector")
-                                    .with_label(b.span, "a vector")
-                                    .with_help("divide componentwise with `(s / v.x, s / v.y)`"),
-                            );
-                            return None;
-                        }
-                        let ty = a.ty;
-                        mk(DynKind::Div(Box::new(a), Box::new(b)), ty)
-                    }
-                }
+                self.dyn_bin(*op, a?, b?, span)
             }
-            ExprKind::Call(f, args) => {
-                let typed: Vec<Option<DynExpr>> =
-                    args.iter().map(|a| self.dyn_expr(i, a)).collect();
-                let name = f.name.as_str();
-                let want = match name {
-                    "dot" => 2,
-                    n if FUNCS.contains(&n) || n == "norm" => 1,
-                    _ => {
-                        self.err(consts::unknown_function(name, f.span, false));
-                        return None;
-                    }
-                };
-                if args.len() != want {
-                    self.err(consts::arity(name, want, args.len(), f.span, span));
-                    return None;
-                }
-                let typed: Option<Vec<DynExpr>> = typed.into_iter().collect();
-                let mut typed = typed?;
-                if name == "norm" || name == "dot" {
-                    let mut bad = false;
-                    for a in &typed {
-                        if a.ty != Ty::Vec2 {
-                            self.err(
-                                Diagnostic::error("E0204", format!("`{name}` takes vectors"))
-                                    .at(a.span, "a scalar")
-                                    .with_label(f.span, "this function"),
-                            );
-                            bad = true;
-                        }
-                    }
-                    if bad {
-                        return None;
-                    }
-                    if name == "norm" {
-                        let a = typed.pop()?;
-                        return mk(DynKind::Norm(Box::new(a)), Ty::Scalar);
-                    }
-                    let b = typed.pop()?;
-                    let a = typed.pop()?;
-                    return mk(DynKind::Dot(Box::new(a), Box::new(b)), Ty::Scalar);
-                }
-                let a = typed.pop()?;
-                let ty = a.ty;
-                mk(DynKind::Func(func(name)?, Box::new(a)), ty)
+            ExprKind::Call(f, args) => self.dyn_call(i, f, args, span),
+        }
+    }
+
+    /// A vector `(a, b)` of two scalars (E0214, E0206).
+    fn dyn_tuple(&mut self, i: usize, parts: &[Expr], span: Span) -> Option<DynExpr> {
+        let typed: Vec<Option<DynExpr>> = parts.iter().map(|p| self.dyn_expr(i, p)).collect();
+        if parts.len() != 2 {
+            self.err(
+                Diagnostic::error(
+                    "E0214",
+                    format!("a vector has two components, found {}", parts.len()),
+                )
+                .at(span, "not a 2-vector")
+                .with_note("positions are in R²"),
+            );
+            return None;
+        }
+        let mut it = typed.into_iter();
+        let (a, b) = (it.next().flatten()?, it.next().flatten()?);
+        let mut bad = false;
+        for c in [&a, &b] {
+            if c.ty != Ty::Scalar {
+                self.err(
+                    Diagnostic::error("E0206", "a component of a vector must be a scalar")
+                        .at(c.span, "a vector")
+                        .with_label(span, "in this vector")
+                        .with_help("take a component with `.x`/`.y`, or `norm(...)`"),
+                );
+                bad = true;
             }
         }
+        if bad {
+            return None;
+        }
+        Some(DynExpr {
+            kind: DynKind::Vec(Box::new(a), Box::new(b)),
+            ty: Ty::Vec2,
+            span,
+        })
+    }
+
+    /// `a op b` for `+`, `-`, `*`, `/` (E0201, E0202).
+    fn dyn_bin(&mut self, op: BinOp, a: DynExpr, b: DynExpr, span: Span) -> Option<DynExpr> {
+        let mk = |kind, ty| Some(DynExpr { kind, ty, span });
+        match op {
+            BinOp::Add | BinOp::Sub => {
+                if a.ty != b.ty {
+                    self.err(
+                        Diagnostic::error(
+                            "E0201",
+                            format!(
+                                "cannot {} {} and {}",
+                                if op == BinOp::Add { "add" } else { "subtract" },
+                                ty_name(a.ty),
+                                ty_name(b.ty)
+                            ),
+                        )
+                        .at(span, "in this sum")
+                        .with_label(a.span, ty_name(a.ty))
+                        .with_label(b.span, ty_name(b.ty))
+                        .with_help(
+                            "make a vector with `(A, B)`, or take a component with `.x`/`.y`",
+                        ),
+                    );
+                    return None;
+                }
+                let ty = a.ty;
+                let kind = if op == BinOp::Add {
+                    DynKind::Add(Box::new(a), Box::new(b))
+                } else {
+                    DynKind::Sub(Box::new(a), Box::new(b))
+                };
+                mk(kind, ty)
+            }
+            BinOp::Mul => {
+                let ty = if a.ty == Ty::Vec2 || b.ty == Ty::Vec2 {
+                    Ty::Vec2
+                } else {
+                    Ty::Scalar
+                };
+                mk(DynKind::Mul(Box::new(a), Box::new(b)), ty)
+            }
+            _ => {
+                if a.ty == Ty::Scalar && b.ty == Ty::Vec2 {
+                    self.err(
+                        Diagnostic::error("E0202", "cannot divide a scalar by a vector")
+                            .at(span, "scalar / vector")
+                            .with_label(b.span, "a vector")
+                            .with_help("divide componentwise with `(s / v.x, s / v.y)`"),
+                    );
+                    return None;
+                }
+                let ty = a.ty;
+                mk(DynKind::Div(Box::new(a), Box::new(b)), ty)
+            }
+        }
+    }
+
+    /// A call `f(args)` of a known function (E0204 and the arity and unknown-function errors).
+    fn dyn_call(&mut self, i: usize, f: &Ident, args: &[Expr], span: Span) -> Option<DynExpr> {
+        let mk = |kind, ty| Some(DynExpr { kind, ty, span });
+        let typed: Vec<Option<DynExpr>> = args.iter().map(|a| self.dyn_expr(i, a)).collect();
+        let name = f.name.as_str();
+        let want = match name {
+            "dot" => 2,
+            n if FUNCS.contains(&n) || n == "norm" => 1,
+            _ => {
+                self.err(consts::unknown_function(name, f.span, false));
+                return None;
+            }
+        };
+        if args.len() != want {
+            self.err(consts::arity(name, want, args.len(), f.span, span));
+            return None;
+        }
+        let typed: Option<Vec<DynExpr>> = typed.into_iter().collect();
+        let mut typed = typed?;
+        if name == "norm" || name == "dot" {
+            let mut bad = false;
+            for a in &typed {
+                if a.ty != Ty::Vec2 {
+                    self.err(
+                        Diagnostic::error("E0204", format!("`{name}` takes vectors"))
+                            .at(a.span, "a scalar")
+                            .with_label(f.span, "this function"),
+                    );
+                    bad = true;
+                }
+            }
+            if bad {
+                return None;
+            }
+            if name == "norm" {
+                let a = typed.pop()?;
+                return mk(DynKind::Norm(Box::new(a)), Ty::Scalar);
+            }
+            let b = typed.pop()?;
+            let a = typed.pop()?;
+            return mk(DynKind::Dot(Box::new(a), Box::new(b)), Ty::Scalar);
+        }
+        let a = typed.pop()?;
+        let ty = a.ty;
+        mk(DynKind::Func(func(name)?, Box::new(a)), ty)
     }
 
     fn dyn_name(&mut self, i: usize, n: &str, span: Span) -> Option<DynExpr> {
