@@ -428,6 +428,19 @@ struct Expander<'a> {
     out_bytes: u64,
 }
 
+/// A branch of an obligation: (clock region lo, hi, formulas required now, carry?).
+type Branch = (u32, Option<u32>, Vec<Id>, bool);
+
+/// What an obligation requires now (see [`Expander::branches`]).
+enum Branching {
+    /// Settled in the partial edge (or the stack): go on with the next requirement.
+    Continue,
+    /// Unsatisfiable: the partial edge is dropped.
+    Dead,
+    /// One continuation per branch.
+    Split(Vec<Branch>),
+}
+
 /// Why an expansion stopped.
 enum Exhausted {
     /// The expansion-step cap.
@@ -445,6 +458,35 @@ impl Expander<'_> {
         mut stack: Vec<Req>,
         out: &mut Vec<Partial>,
     ) -> Result<(), Exhausted> {
+        self.step()?;
+        while let Some(req) = stack.pop() {
+            let (id, pending) = match req {
+                Req::Group(id, n) => return self.expand_group(p, stack, id, n, out),
+                Req::Now(id) => {
+                    if p.done.contains(&id) {
+                        continue;
+                    }
+                    p.done.push(id);
+                    (id, None)
+                }
+                Req::Pending(id, c) => (id, Some(c)),
+            };
+            let branches = match self.branches(&mut p, &mut stack, id, pending) {
+                Branching::Continue => continue,
+                Branching::Dead => return Ok(()),
+                Branching::Split(b) => b,
+            };
+            return self.expand_branches(p, stack, id, pending, branches, out);
+        }
+        self.out_bytes += p.bytes();
+        out.push(p);
+        Ok(())
+    }
+
+    /// Counts one expansion step against the budget; every `DEADLINE_STRIDE` steps, also
+    /// looks at the memory estimate and the deadline.
+    #[inline]
+    fn step(&mut self) -> Result<(), Exhausted> {
         if self.budget == 0 {
             return Err(Exhausted::Steps);
         }
@@ -458,155 +500,176 @@ impl Expander<'_> {
                 return Err(Exhausted::Time);
             }
         }
-        while let Some(req) = stack.pop() {
-            if let Req::Group(id, n) = req {
-                let end = self.group_base(id) + n;
-                let choices = self.group_choices(id, n);
-                let last = choices.len().saturating_sub(1);
-                // The last choice takes the partial and the stack, the others copies.
-                let mut own = Some((p, stack));
-                for (k, (guard, reqs, first)) in choices.into_iter().enumerate() {
-                    let (mut q, mut st) = match (k == last, own.as_ref()) {
-                        (true, _) => match own.take() {
-                            Some(x) => x,
-                            None => break,
-                        },
-                        (false, Some((p0, s0))) => (p0.clone(), s0.clone()),
-                        (false, None) => break,
-                    };
-                    if !guard
-                        .iter()
-                        .all(|&(c, lo, hi)| q.constrain(Age::Clock(c), lo, hi))
-                    {
-                        continue;
-                    }
-                    st.extend(reqs.into_iter().map(Req::Now));
-                    if first < end {
-                        q.ranges.push((id, first, end));
-                    }
-                    self.expand(q, st, out)?;
-                }
-                return Ok(());
-            }
-            let (id, pending) = match req {
-                Req::Group(..) => continue,
-                Req::Now(id) => {
-                    if p.done.contains(&id) {
-                        continue;
-                    }
-                    p.done.push(id);
-                    (id, None)
-                }
-                Req::Pending(id, c) => (id, Some(c)),
+        Ok(())
+    }
+
+    /// Expands the `n` pending clocks of the ordered obligation `id`: one continuation per
+    /// choice of [`Expander::group_choices`].
+    #[inline]
+    fn expand_group(
+        &mut self,
+        p: Partial,
+        stack: Vec<Req>,
+        id: Id,
+        n: u16,
+        out: &mut Vec<Partial>,
+    ) -> Result<(), Exhausted> {
+        let end = self.group_base(id) + n;
+        let choices = self.group_choices(id, n);
+        let last = choices.len().saturating_sub(1);
+        // The last choice takes the partial and the stack, the others copies.
+        let mut own = Some((p, stack));
+        for (k, (guard, reqs, first)) in choices.into_iter().enumerate() {
+            let (mut q, mut st) = match (k == last, own.as_ref()) {
+                (true, _) => match own.take() {
+                    Some(x) => x,
+                    None => break,
+                },
+                (false, Some((p0, s0))) => (p0.clone(), s0.clone()),
+                (false, None) => break,
             };
-            let age = match pending {
-                None => Age::Static(0),
-                Some(Some(c)) => Age::Clock(c),
-                Some(None) => Age::Static(1),
-            };
-            let src = match pending {
-                None => Src::New,
-                Some(c) => Src::Old(c),
-            };
-            // Each branch: (clock region lo, hi, formulas required now, carry?).
-            let mut branches: Vec<(u32, Option<u32>, Vec<Id>, bool)> = Vec::new();
-            match self.ir.node(id) {
-                Node::True => continue,
-                Node::False => return Ok(()),
-                Node::Lit(k, positive) => {
-                    let bit = 1u64 << k;
-                    if *positive {
-                        if p.neg & bit != 0 {
-                            return Ok(());
-                        }
-                        p.pos |= bit;
-                    } else {
-                        if p.pos & bit != 0 {
-                            return Ok(());
-                        }
-                        p.neg |= bit;
-                    }
-                    continue;
-                }
-                Node::And(a, b) => {
-                    stack.push(Req::Now(*b));
-                    stack.push(Req::Now(*a));
-                    continue;
-                }
-                Node::Or(a, b) => {
-                    branches.push((0, None, vec![*a], false));
-                    branches.push((0, None, vec![*b], false));
-                }
-                Node::Next(t, a) | Node::WNext(t, a) => {
-                    if pending.is_none() {
-                        p.carried.push((id, Src::New));
-                        continue;
-                    }
-                    let weak = matches!(self.ir.node(id), Node::WNext(..));
-                    branches.push((t.lo, t.hi, vec![*a], false));
-                    if weak {
-                        if t.lo > 0 {
-                            branches.push((0, Some(t.lo - 1), vec![], false));
-                        }
-                        if let Some(h) = t.hi {
-                            branches.push((h + 1, None, vec![], false));
-                        }
-                    }
-                }
-                Node::Until(t, a, b) if t.hi.is_none() && t.lo > 0 => {
-                    // Phase 1 of `a U_[l,∞) b`: while the age is below l, `a` holds and the
-                    // copy is carried; at the first position with age ≥ l it becomes the
-                    // untimed `a U b` (one merged, clockless obligation with a Büchi set).
-                    let Some(u) = self.ir.find(&Ir::untimed_until(*a, *b)) else {
-                        return Ok(());
-                    };
-                    branches.push((t.lo, None, vec![u], false));
-                    branches.push((0, Some(t.lo - 1), vec![*a], true));
-                }
-                Node::Until(t, a, b) => {
-                    branches.push((t.lo, t.hi, vec![*b], false));
-                    match t.hi_raw {
-                        None => branches.push((0, None, vec![*a], true)),
-                        Some(0) => {}
-                        Some(h) => branches.push((0, Some(h - 1), vec![*a], true)),
-                    }
-                }
-                Node::Release(t, a, b) => release_branches(t, *a, *b, &mut branches),
+            if !guard
+                .iter()
+                .all(|&(c, lo, hi)| q.constrain(Age::Clock(c), lo, hi))
+            {
+                continue;
             }
-            let is_until_unbounded =
-                matches!(self.ir.node(id), Node::Until(t, ..) if t.clockless());
-            let last = branches.len().saturating_sub(1);
-            let mut own = Some((p, stack));
-            for (k, (lo, hi, reqs, carry)) in branches.into_iter().enumerate() {
-                // The last branch takes the partial and the stack, the others copies.
-                let (mut q, mut st) = match (k == last, own.as_ref()) {
-                    (true, _) => match own.take() {
-                        Some(x) => x,
-                        None => break,
-                    },
-                    (false, Some((p0, s0))) => (p0.clone(), s0.clone()),
-                    (false, None) => break,
-                };
-                if !q.constrain(age, lo, hi) {
-                    continue;
-                }
-                for r in reqs {
-                    st.push(Req::Now(r));
-                }
-                if carry {
-                    q.carried.push((id, src));
-                    if let (Some(_), true) = (pending, is_until_unbounded) {
-                        if let Some(k) = self.acc_index[id as usize] {
-                            q.postponed |= 1u64 << k;
-                        }
-                    }
-                }
-                self.expand(q, st, out)?;
+            st.extend(reqs.into_iter().map(Req::Now));
+            if first < end {
+                q.ranges.push((id, first, end));
             }
-            return Ok(());
+            self.expand(q, st, out)?;
         }
-        self.out_bytes += p.bytes();
-        out.push(p);
+        Ok(())
+    }
+
+    /// What obligation `id` (new when `pending` is `None`, else carried with that clock)
+    /// requires now: settled in place (literals, conjunctions, a new `X`: `Continue`),
+    /// unsatisfiable (`Dead`), or branches (clock region lo, hi, formulas required now, carry?).
+    #[inline]
+    fn branches(
+        &self,
+        p: &mut Partial,
+        stack: &mut Vec<Req>,
+        id: Id,
+        pending: Option<Option<u16>>,
+    ) -> Branching {
+        let mut branches: Vec<Branch> = Vec::new();
+        match self.ir.node(id) {
+            Node::True => return Branching::Continue,
+            Node::False => return Branching::Dead,
+            Node::Lit(k, positive) => {
+                let bit = 1u64 << k;
+                if *positive {
+                    if p.neg & bit != 0 {
+                        return Branching::Dead;
+                    }
+                    p.pos |= bit;
+                } else {
+                    if p.pos & bit != 0 {
+                        return Branching::Dead;
+                    }
+                    p.neg |= bit;
+                }
+                return Branching::Continue;
+            }
+            Node::And(a, b) => {
+                stack.push(Req::Now(*b));
+                stack.push(Req::Now(*a));
+                return Branching::Continue;
+            }
+            Node::Or(a, b) => {
+                branches.push((0, None, vec![*a], false));
+                branches.push((0, None, vec![*b], false));
+            }
+            Node::Next(t, a) | Node::WNext(t, a) => {
+                if pending.is_none() {
+                    p.carried.push((id, Src::New));
+                    return Branching::Continue;
+                }
+                let weak = matches!(self.ir.node(id), Node::WNext(..));
+                branches.push((t.lo, t.hi, vec![*a], false));
+                if weak {
+                    if t.lo > 0 {
+                        branches.push((0, Some(t.lo - 1), vec![], false));
+                    }
+                    if let Some(h) = t.hi {
+                        branches.push((h + 1, None, vec![], false));
+                    }
+                }
+            }
+            Node::Until(t, a, b) if t.hi.is_none() && t.lo > 0 => {
+                // Phase 1 of `a U_[l,∞) b`: while the age is below l, `a` holds and the
+                // copy is carried; at the first position with age ≥ l it becomes the
+                // untimed `a U b` (one merged, clockless obligation with a Büchi set).
+                let Some(u) = self.ir.find(&Ir::untimed_until(*a, *b)) else {
+                    return Branching::Dead;
+                };
+                branches.push((t.lo, None, vec![u], false));
+                branches.push((0, Some(t.lo - 1), vec![*a], true));
+            }
+            Node::Until(t, a, b) => {
+                branches.push((t.lo, t.hi, vec![*b], false));
+                match t.hi_raw {
+                    None => branches.push((0, None, vec![*a], true)),
+                    Some(0) => {}
+                    Some(h) => branches.push((0, Some(h - 1), vec![*a], true)),
+                }
+            }
+            Node::Release(t, a, b) => release_branches(t, *a, *b, &mut branches),
+        }
+        Branching::Split(branches)
+    }
+
+    /// Expands each branch of obligation `id` (see [`Expander::branches`]) on.
+    #[inline]
+    fn expand_branches(
+        &mut self,
+        p: Partial,
+        stack: Vec<Req>,
+        id: Id,
+        pending: Option<Option<u16>>,
+        branches: Vec<Branch>,
+        out: &mut Vec<Partial>,
+    ) -> Result<(), Exhausted> {
+        let age = match pending {
+            None => Age::Static(0),
+            Some(Some(c)) => Age::Clock(c),
+            Some(None) => Age::Static(1),
+        };
+        let src = match pending {
+            None => Src::New,
+            Some(c) => Src::Old(c),
+        };
+        let is_until_unbounded = matches!(self.ir.node(id), Node::Until(t, ..) if t.clockless());
+        let last = branches.len().saturating_sub(1);
+        let mut own = Some((p, stack));
+        for (k, (lo, hi, reqs, carry)) in branches.into_iter().enumerate() {
+            // The last branch takes the partial and the stack, the others copies.
+            let (mut q, mut st) = match (k == last, own.as_ref()) {
+                (true, _) => match own.take() {
+                    Some(x) => x,
+                    None => break,
+                },
+                (false, Some((p0, s0))) => (p0.clone(), s0.clone()),
+                (false, None) => break,
+            };
+            if !q.constrain(age, lo, hi) {
+                continue;
+            }
+            for r in reqs {
+                st.push(Req::Now(r));
+            }
+            if carry {
+                q.carried.push((id, src));
+                if let (Some(_), true) = (pending, is_until_unbounded) {
+                    if let Some(k) = self.acc_index[id as usize] {
+                        q.postponed |= 1u64 << k;
+                    }
+                }
+            }
+            self.expand(q, st, out)?;
+        }
         Ok(())
     }
 
@@ -753,131 +816,17 @@ impl Expander<'_> {
                 olds.extend(first..end);
             }
             let has_old = range.is_some() || group.iter().any(|(_, s)| matches!(s, Src::Old(_)));
-            // Choices for this obligation: (kept (id, clock) list, resets).
-            let mut choices: Vec<Target> = Vec::new();
-            match self.copies[id as usize] {
-                Some(Copies::Clockless) | None => {
-                    choices.push(Target::new(vec![(id, None)], vec![]))
-                }
-                Some(Copies::Single { clock, youngest }) => {
-                    let reset = has_new && (youngest || !has_old);
-                    choices.push(Target::new(
-                        vec![(id, Some(clock))],
-                        if reset { vec![clock] } else { vec![] },
-                    ));
-                }
-                Some(Copies::Multi { base, count }) if alts.len() == 1 => {
-                    // As below, written straight into the one alternative (the common case).
-                    let t = &mut alts[0];
-                    for (k, &c) in olds.iter().enumerate() {
-                        let to = base + k as u16;
-                        t.entries.push((id, Some(to)));
-                        t.moves.push((to, c));
-                    }
-                    if has_new {
-                        let free = base + olds.len() as u16;
-                        if free >= base + count {
-                            return Vec::new();
-                        }
-                        t.entries.push((id, Some(free)));
-                        t.resets.push(free);
-                    }
-                    i = j;
-                    continue;
-                }
-                Some(Copies::Multi { base, count }) => {
-                    // The carried copies (oldest first) move down to `base ..`; a new copy
-                    // is the youngest, after them.
-                    let mut t = ordered_kept(id, base, &olds);
-                    if has_new {
-                        let free = base + olds.len() as u16;
-                        if free >= base + count {
-                            return Vec::new();
-                        }
-                        t.entries.push((id, Some(free)));
-                        t.resets.push(free);
-                    }
-                    choices.push(t);
-                }
-                Some(Copies::Blocks { base, count }) => {
-                    let t = ordered_kept(id, base, &olds);
-                    if !has_new {
-                        choices.push(t);
-                    } else if let Node::Release(iv, ..) = self.ir.node(id) {
-                        // A new copy joins the youngest block when their windows overlap or
-                        // touch (its youngest copy is at most u − l + 1 ticks old), else it
-                        // starts a block.
-                        let join = iv.hi.unwrap_or(0).saturating_sub(iv.lo) + 1;
-                        let free = base + olds.len() as u16;
-                        if let Some(&y) = olds.last() {
-                            let mut m = t.clone();
-                            m.moves.retain(|&(c, _)| c != free - 1);
-                            m.resets.push(free - 1);
-                            m.guard.push((y, 0, Some(join)));
-                            choices.push(m);
-                        }
-                        if free + 1 < base + count {
-                            let mut b = t;
-                            if let Some(&y) = olds.last() {
-                                b.guard.push((y, join + 1, None));
-                            }
-                            b.entries.push((id, Some(free)));
-                            b.entries.push((id, Some(free + 1)));
-                            b.resets.extend([free, free + 1]);
-                            choices.push(b);
-                        }
-                    }
-                }
-                Some(Copies::Pair { base }) => {
-                    // Both slots busy: the core has the marker `(id, None)` iff the copy on
-                    // `base + 1` is the younger one. A new copy replaces the younger copy (it
-                    // implies it), so the older one keeps ageing and converts within `l`.
-                    let hi = base + 1;
-                    let younger_was_hi = young_hi.contains(&id);
-                    let (kept, resets, marker): (Vec<u16>, Vec<u16>, bool) =
-                        match (olds.len(), has_new) {
-                            (2, false) => (vec![base, hi], vec![], younger_was_hi),
-                            (2, true) => {
-                                let y = if younger_was_hi { hi } else { base };
-                                (vec![base, hi], vec![y], younger_was_hi)
-                            }
-                            (1, true) => {
-                                let free = if olds[0] == base { hi } else { base };
-                                (vec![base, hi], vec![free], free == hi)
-                            }
-                            (_, true) => (vec![base], vec![base], false),
-                            (_, false) => (olds.clone(), vec![], false),
-                        };
-                    let mut entries: Vec<(Id, Option<u16>)> =
-                        kept.iter().map(|&c| (id, Some(c))).collect();
-                    if marker {
-                        entries.push((id, None));
-                    }
-                    choices.push(Target::new(entries, resets));
-                }
+            let kept = Kept {
+                id,
+                has_new,
+                has_old,
+                olds: &olds,
+            };
+            match self.choices(&kept, young_hi, &mut alts) {
+                Choices::Impossible => return Vec::new(),
+                Choices::Written => {}
+                Choices::Of(choices) => combine(&mut alts, &choices),
             }
-            if let [c] = choices.as_slice() {
-                for t in &mut alts {
-                    t.entries.extend_from_slice(&c.entries);
-                    t.resets.extend_from_slice(&c.resets);
-                    t.moves.extend_from_slice(&c.moves);
-                    t.guard.extend_from_slice(&c.guard);
-                }
-                i = j;
-                continue;
-            }
-            let mut next = Vec::with_capacity(alts.len() * choices.len());
-            for t in &alts {
-                for c in &choices {
-                    let mut t2 = t.clone();
-                    t2.entries.extend(c.entries.iter().copied());
-                    t2.resets.extend(c.resets.iter().copied());
-                    t2.moves.extend(c.moves.iter().copied());
-                    t2.guard.extend(c.guard.iter().copied());
-                    next.push(t2);
-                }
-            }
-            alts = next;
             i = j;
         }
         for t in &mut alts {
@@ -887,6 +836,167 @@ impl Expander<'_> {
         }
         alts
     }
+
+    /// Choices for one obligation of a target: (kept (id, clock) list, resets). With one
+    /// alternative so far and ordered copies, written straight into it.
+    #[inline]
+    fn choices(&self, k: &Kept, young_hi: &[Id], alts: &mut [Target]) -> Choices {
+        let (id, has_new, olds) = (k.id, k.has_new, k.olds);
+        let mut choices: Vec<Target> = Vec::new();
+        match self.copies[id as usize] {
+            Some(Copies::Clockless) | None => choices.push(Target::new(vec![(id, None)], vec![])),
+            Some(Copies::Single { clock, youngest }) => {
+                let reset = has_new && (youngest || !k.has_old);
+                choices.push(Target::new(
+                    vec![(id, Some(clock))],
+                    if reset { vec![clock] } else { vec![] },
+                ));
+            }
+            Some(Copies::Multi { base, count }) if alts.len() == 1 => {
+                // As below, written straight into the one alternative (the common case).
+                let t = &mut alts[0];
+                for (n, &c) in olds.iter().enumerate() {
+                    let to = base + n as u16;
+                    t.entries.push((id, Some(to)));
+                    t.moves.push((to, c));
+                }
+                if has_new {
+                    let free = base + olds.len() as u16;
+                    if free >= base + count {
+                        return Choices::Impossible;
+                    }
+                    t.entries.push((id, Some(free)));
+                    t.resets.push(free);
+                }
+                return Choices::Written;
+            }
+            Some(Copies::Multi { base, count }) => {
+                // The carried copies (oldest first) move down to `base ..`; a new copy
+                // is the youngest, after them.
+                let mut t = ordered_kept(id, base, olds);
+                if has_new {
+                    let free = base + olds.len() as u16;
+                    if free >= base + count {
+                        return Choices::Impossible;
+                    }
+                    t.entries.push((id, Some(free)));
+                    t.resets.push(free);
+                }
+                choices.push(t);
+            }
+            Some(Copies::Blocks { base, count }) => {
+                self.block_choices(k, base, count, &mut choices);
+            }
+            Some(Copies::Pair { base }) => choices.push(pair_target(k, base, young_hi)),
+        }
+        Choices::Of(choices)
+    }
+
+    /// The choices for the blocks of a two-sided `R` ([`Copies::Blocks`]).
+    #[inline]
+    fn block_choices(&self, k: &Kept, base: u16, count: u16, choices: &mut Vec<Target>) {
+        let (id, olds) = (k.id, k.olds);
+        let t = ordered_kept(id, base, olds);
+        if !k.has_new {
+            choices.push(t);
+        } else if let Node::Release(iv, ..) = self.ir.node(id) {
+            // A new copy joins the youngest block when their windows overlap or
+            // touch (its youngest copy is at most u − l + 1 ticks old), else it
+            // starts a block.
+            let join = iv.hi.unwrap_or(0).saturating_sub(iv.lo) + 1;
+            let free = base + olds.len() as u16;
+            if let Some(&y) = olds.last() {
+                let mut m = t.clone();
+                m.moves.retain(|&(c, _)| c != free - 1);
+                m.resets.push(free - 1);
+                m.guard.push((y, 0, Some(join)));
+                choices.push(m);
+            }
+            if free + 1 < base + count {
+                let mut b = t;
+                if let Some(&y) = olds.last() {
+                    b.guard.push((y, join + 1, None));
+                }
+                b.entries.push((id, Some(free)));
+                b.entries.push((id, Some(free + 1)));
+                b.resets.extend([free, free + 1]);
+                choices.push(b);
+            }
+        }
+    }
+}
+
+/// One obligation of a target being built: its id, whether a new copy of it is required,
+/// whether some is carried, and the clocks of the carried copies (oldest first).
+struct Kept<'a> {
+    id: Id,
+    has_new: bool,
+    has_old: bool,
+    olds: &'a [u16],
+}
+
+/// The choices for one obligation of a target (see [`Expander::choices`]).
+enum Choices {
+    /// The copies do not fit: no target.
+    Impossible,
+    /// Written into the one alternative.
+    Written,
+    /// Each alternative so far is extended by each of these.
+    Of(Vec<Target>),
+}
+
+/// Extends every alternative `alts` by each of `choices` (by the one choice in place).
+#[inline]
+fn combine(alts: &mut Vec<Target>, choices: &[Target]) {
+    if let [c] = choices {
+        for t in alts.iter_mut() {
+            t.entries.extend_from_slice(&c.entries);
+            t.resets.extend_from_slice(&c.resets);
+            t.moves.extend_from_slice(&c.moves);
+            t.guard.extend_from_slice(&c.guard);
+        }
+        return;
+    }
+    let mut next = Vec::with_capacity(alts.len() * choices.len());
+    for t in alts.iter() {
+        for c in choices {
+            let mut t2 = t.clone();
+            t2.entries.extend(c.entries.iter().copied());
+            t2.resets.extend(c.resets.iter().copied());
+            t2.moves.extend(c.moves.iter().copied());
+            t2.guard.extend(c.guard.iter().copied());
+            next.push(t2);
+        }
+    }
+    *alts = next;
+}
+
+/// The target of a `Copies::Pair` obligation. Both slots busy: the core has the marker
+/// `(id, None)` iff the copy on `base + 1` is the younger one. A new copy replaces the younger
+/// copy (it implies it), so the older one keeps ageing and converts within `l`.
+#[inline]
+fn pair_target(k: &Kept, base: u16, young_hi: &[Id]) -> Target {
+    let (id, olds) = (k.id, k.olds);
+    let hi = base + 1;
+    let younger_was_hi = young_hi.contains(&id);
+    let (kept, resets, marker): (Vec<u16>, Vec<u16>, bool) = match (olds.len(), k.has_new) {
+        (2, false) => (vec![base, hi], vec![], younger_was_hi),
+        (2, true) => {
+            let y = if younger_was_hi { hi } else { base };
+            (vec![base, hi], vec![y], younger_was_hi)
+        }
+        (1, true) => {
+            let free = if olds[0] == base { hi } else { base };
+            (vec![base, hi], vec![free], free == hi)
+        }
+        (_, true) => (vec![base], vec![base], false),
+        (_, false) => (olds.to_vec(), vec![], false),
+    };
+    let mut entries: Vec<(Id, Option<u16>)> = kept.iter().map(|&c| (id, Some(c))).collect();
+    if marker {
+        entries.push((id, None));
+    }
+    Target::new(entries, resets)
 }
 
 /// Sorts `v` unless it is sorted already (the common case: entries are built in order).
@@ -912,12 +1022,7 @@ fn ordered_kept(id: Id, base: u16, olds: &[u16]) -> Target {
     t
 }
 
-fn release_branches(
-    t: &TickIv,
-    a: Id,
-    b: Id,
-    branches: &mut Vec<(u32, Option<u32>, Vec<Id>, bool)>,
-) {
+fn release_branches(t: &TickIv, a: Id, b: Id, branches: &mut Vec<Branch>) {
     // Regions of the age x: below I, in I and carriable (x < sup I), in I at sup I (closed
     // upper end), beyond I (discharged: nothing left to check).
     let carry_hi = t.hi_raw.map(|h| h.checked_sub(1));
@@ -1064,6 +1169,43 @@ fn lower_mode(
     force_syntactic: bool,
     budget: &Budget,
 ) -> Result<Tba, Diagnostic> {
+    let delta = check_task_size(f, props, step, limits)?;
+    let ir = Ir::build(f, props, delta)?;
+    let k = ir.max_constant();
+    let saturation = k + 1;
+
+    // Clocks and copy policies.
+    let ClockPlan {
+        clocks,
+        copies,
+        acceptance,
+        acc_index,
+    } = plan_clocks(&ir, f, &delta)?;
+
+    let mut tba = Tba {
+        formula: f.to_string(),
+        span: f.span,
+        delta,
+        saturation,
+        clocks,
+        clock_map: Vec::new(),
+        copies,
+        acceptance,
+        locations: Vec::new(),
+        cores: Vec::new(),
+        ir,
+    };
+    build_semantic_or_syntactic(&mut tba, &acc_index, f, limits, force_syntactic, budget)?;
+    Ok(tba)
+}
+
+/// The limits on the task itself (E0401, E0405) and its time unit δ (E0406).
+fn check_task_size(
+    f: &Formula,
+    props: &[String],
+    step: &Q,
+    limits: &TbaLimits,
+) -> Result<Q, Diagnostic> {
     let size = f.size();
     if size > limits.max_formula_size as usize {
         return Err(Diagnostic::error(
@@ -1094,11 +1236,20 @@ fn lower_mode(
         .at(f.span, "this task")
         .with_note(format!("step T = {}", rational::display(step))));
     };
-    let ir = Ir::build(f, props, delta)?;
-    let k = ir.max_constant();
-    let saturation = k + 1;
+    Ok(delta)
+}
 
-    // Clocks and copy policies.
+/// The clocks of a task and how each timed obligation uses them.
+struct ClockPlan {
+    clocks: Vec<ClockInfo>,
+    copies: Vec<Option<Copies>>,
+    acceptance: Vec<Id>,
+    /// Per node: its acceptance set, for an unbounded until.
+    acc_index: Vec<Option<u8>>,
+}
+
+/// Clocks and copy policies of every timed node of `ir` (E0403 when they do not fit).
+fn plan_clocks(ir: &Ir, f: &Formula, delta: &Q) -> Result<ClockPlan, Diagnostic> {
     let mut clocks = Vec::new();
     let mut copies = vec![None; ir.nodes.len()];
     let mut acceptance = Vec::new();
@@ -1123,66 +1274,7 @@ fn lower_mode(
             acceptance.push(id as Id);
         }
         let base = clocks.len();
-        let c = if t.clockless() {
-            Copies::Clockless
-        } else if is_next {
-            Copies::Single {
-                clock: base as u16,
-                youngest: true,
-            }
-        } else if t.lo == 0 {
-            // lower bound 0: U keeps the oldest, R the youngest
-            Copies::Single {
-                clock: base as u16,
-                youngest: !is_until,
-            }
-        } else if t.hi.is_none() && !is_until {
-            Copies::Single {
-                clock: base as u16,
-                youngest: false,
-            }
-        } else if is_until && t.hi.is_none() {
-            Copies::Pair { base: base as u16 }
-        } else {
-            // Two-sided `U`: carried ages are distinct and below sup I, one clock each.
-            // Two-sided `R`: blocks whose youngest copies are more than u − l + 1 ticks
-            // apart, all below sup I: at most ⌊(sup − 1)/(u − l + 2)⌋ + 1, two clocks each.
-            let sup = t.hi_raw.unwrap_or(1) as usize;
-            let count = if is_until {
-                sup
-            } else {
-                let gap = (t.hi.unwrap_or(0) as usize + 2)
-                    .saturating_sub(t.lo as usize)
-                    .max(1);
-                2 * (sup.saturating_sub(1) / gap + 1)
-            };
-            if base + count > MAX_CLOCKS {
-                return Err(Diagnostic::error(
-                    "E0403",
-                    format!("the task needs more than {MAX_CLOCKS} clocks"),
-                )
-                .at(
-                    ir.spans[id],
-                    "this bounded operator alone needs one clock per tick of its upper bound",
-                )
-                .with_note(format!(
-                    "its upper bound is {count} ticks of δ = {}",
-                    rational::display(&delta)
-                ))
-                .with_help("use bounds that are small multiples of the step, or a lower bound 0"));
-            }
-            if is_until {
-                Copies::Multi {
-                    base: base as u16,
-                    count: count as u16,
-                }
-            } else {
-                Copies::Blocks {
-                    base: base as u16,
-                    count: count as u16,
-                }
-            }
-        };
+        let c = copy_policy(t, is_until, is_next, base, ir.spans[id], delta)?;
         let count = match c {
             Copies::Clockless => 0,
             Copies::Single { .. } => 1,
@@ -1204,20 +1296,94 @@ fn lower_mode(
         }
         copies[id] = Some(c);
     }
-
-    let mut tba = Tba {
-        formula: f.to_string(),
-        span: f.span,
-        delta,
-        saturation,
+    Ok(ClockPlan {
         clocks,
-        clock_map: Vec::new(),
         copies,
         acceptance,
-        locations: Vec::new(),
-        cores: Vec::new(),
-        ir,
-    };
+        acc_index,
+    })
+}
+
+/// How a timed obligation (interval `t`, at `span`) keeps its copies, its clocks from `base`.
+fn copy_policy(
+    t: &TickIv,
+    is_until: bool,
+    is_next: bool,
+    base: usize,
+    span: Span,
+    delta: &Q,
+) -> Result<Copies, Diagnostic> {
+    Ok(if t.clockless() {
+        Copies::Clockless
+    } else if is_next {
+        Copies::Single {
+            clock: base as u16,
+            youngest: true,
+        }
+    } else if t.lo == 0 {
+        // lower bound 0: U keeps the oldest, R the youngest
+        Copies::Single {
+            clock: base as u16,
+            youngest: !is_until,
+        }
+    } else if t.hi.is_none() && !is_until {
+        Copies::Single {
+            clock: base as u16,
+            youngest: false,
+        }
+    } else if is_until && t.hi.is_none() {
+        Copies::Pair { base: base as u16 }
+    } else {
+        // Two-sided `U`: carried ages are distinct and below sup I, one clock each.
+        // Two-sided `R`: blocks whose youngest copies are more than u − l + 1 ticks
+        // apart, all below sup I: at most ⌊(sup − 1)/(u − l + 2)⌋ + 1, two clocks each.
+        let sup = t.hi_raw.unwrap_or(1) as usize;
+        let count = if is_until {
+            sup
+        } else {
+            let gap = (t.hi.unwrap_or(0) as usize + 2)
+                .saturating_sub(t.lo as usize)
+                .max(1);
+            2 * (sup.saturating_sub(1) / gap + 1)
+        };
+        if base + count > MAX_CLOCKS {
+            return Err(Diagnostic::error(
+                "E0403",
+                format!("the task needs more than {MAX_CLOCKS} clocks"),
+            )
+            .at(
+                span,
+                "this bounded operator alone needs one clock per tick of its upper bound",
+            )
+            .with_note(format!(
+                "its upper bound is {count} ticks of δ = {}",
+                rational::display(delta)
+            ))
+            .with_help("use bounds that are small multiples of the step, or a lower bound 0"));
+        }
+        if is_until {
+            Copies::Multi {
+                base: base as u16,
+                count: count as u16,
+            }
+        } else {
+            Copies::Blocks {
+                base: base as u16,
+                count: count as u16,
+            }
+        }
+    })
+}
+
+/// Builds the graph of `tba`: semantic, falling back to syntactic (see [`build_graph`]).
+fn build_semantic_or_syntactic(
+    tba: &mut Tba,
+    acc_index: &[Option<u8>],
+    f: &Formula,
+    limits: &TbaLimits,
+    force_syntactic: bool,
+    budget: &Budget,
+) -> Result<(), Diagnostic> {
     // Semantic construction first (smallest automaton); when its run states exceed the
     // budget, fall back to the syntactic one (every candidate edge, every target location).
     // Ordered copies (`Copies::Multi`, `Copies::Blocks`) keep the syntactic automaton linear
@@ -1242,17 +1408,17 @@ fn lower_mode(
     let first = if force_syntactic || ordered > SEMANTIC_ORDERED_CLOCKS {
         Err(None)
     } else {
-        build_graph(&mut tba, &acc_index, f, limits, Some(sem_budget), budget)
+        build_graph(tba, acc_index, f, limits, Some(sem_budget), budget)
     };
     match first {
         Ok(()) => {}
         Err(Some(d)) => return Err(d),
-        Err(None) => build_graph(&mut tba, &acc_index, f, limits, None, budget).map_err(|e| {
+        Err(None) => build_graph(tba, acc_index, f, limits, None, budget).map_err(|e| {
             // The syntactic construction has no run-state budget: it ends in one of the caps.
             e.unwrap_or_else(|| limit_diag(f, limits, Cap::Locations, String::new()))
         })?,
     }
-    Ok(tba)
+    Ok(())
 }
 
 /// An edge before the location graph is final: target by (core, acceptance).
@@ -1426,13 +1592,9 @@ fn build_graph(
     semantic: Option<usize>,
     budget: &Budget,
 ) -> Result<(), Option<Diagnostic>> {
-    let max_loc = limits.max_locations.max(1) as usize;
     let syntactic = semantic.is_none();
-    let max_states = semantic.unwrap_or(usize::MAX);
-    let max_edges = EDGES_PER_LOCATION.saturating_mul(limits.max_locations.max(1) as u64);
     let full = tba.full_acceptance();
     let nclocks = tba.clocks.len();
-    let sat = tba.saturation;
 
     let mut g = Graph::new(&tba.ir);
     let mut exp = Expander {
@@ -1445,48 +1607,41 @@ fn build_graph(
         held: 0,
         out_bytes: 0,
     };
-    let budget0 = exp.budget;
+    let cx = BuildCx {
+        f,
+        limits,
+        max_loc: limits.max_locations.max(1) as usize,
+        syntactic,
+        max_edges: EDGES_PER_LOCATION.saturating_mul(limits.max_locations.max(1) as u64),
+        max_bytes: budget.max_bytes.unwrap_or(u64::MAX),
+        budget0: exp.budget,
+        nclocks,
+        sat: tba.saturation,
+        delta: tba.delta,
+    };
     let stage = "the construction of the task's automaton";
-    let max_bytes = budget.max_bytes.unwrap_or(u64::MAX);
     let mut popped: u64 = 0;
-
     // The syntactic construction ignores clock values: its run states are locations.
-    let width = if syntactic { 0 } else { nclocks };
-    // Bytes of one run state in `seen` and `queue` (or `waiting`): its clock values twice,
-    // two boxes with the allocator's share, the location and the hash table's share (with
-    // its growth).
-    let state_bytes = 8 * width as u64 + 128;
-    let zero: Box<[u32]> = vec![0u32; width].into_boxed_slice();
-    let mut seen: HashSet<(u32, Box<[u32]>)> = HashSet::default();
-    let mut queue: std::collections::VecDeque<(u32, Box<[u32]>)> =
-        std::collections::VecDeque::new();
-    seen.insert((0, zero.clone()));
-    queue.push_back((0, zero));
-    // Delayed valuations (core, clock values after a delay, before reading a letter) already
-    // tried, and how many may be kept.
-    let mut waiting: HashSet<(u32, Box<[u32]>)> = HashSet::default();
-    let max_waiting = max_states.saturating_mul(4);
+    let mut runs = Runs::new(
+        if syntactic { 0 } else { nclocks },
+        semantic.unwrap_or(usize::MAX),
+    );
 
-    while let Some((loc, val)) = queue.pop_front() {
+    while let Some((loc, val)) = runs.queue.pop_front() {
         popped += 1;
-        let est = g.bytes + state_bytes * (seen.len() + waiting.len()) as u64;
+        let est = g.bytes + runs.bytes();
         if popped.is_multiple_of(DEADLINE_STRIDE) {
             if budget.expired() {
-                release_later((g, seen, waiting, queue));
+                release_later((g, runs));
                 return Err(Some(budget.time_limit(f.span, stage)));
             }
-            if est > max_bytes {
+            if est > cx.max_bytes {
                 let note = format!(
                     "{} locations, {} run states so far",
                     g.locations.len(),
-                    seen.len()
+                    runs.seen.len()
                 );
-                return Err(Some(limit_diag(
-                    f,
-                    limits,
-                    Cap::Memory(est, max_bytes),
-                    note,
-                )));
+                return Err(Some(cx.memory(est, note)));
             }
         }
         let ci = g.locations[loc as usize].core as usize;
@@ -1494,128 +1649,26 @@ fn build_graph(
             exp.held = est;
             if let Err(e) = g.expand_core(&mut exp, ci, full) {
                 if let Exhausted::Time = e {
-                    release_later((g, seen, waiting, queue));
+                    release_later((g, runs));
                     return Err(Some(budget.time_limit(f.span, stage)));
                 }
-                if let Exhausted::Memory(bytes) = e {
-                    let note = format!(
-                        "{} locations so far, expanding the edges of one of them",
-                        g.locations.len()
-                    );
-                    return Err(Some(limit_diag(
-                        f,
-                        limits,
-                        Cap::Memory(bytes, max_bytes),
-                        note,
-                    )));
-                }
-                return Err(Some(limit_diag(
-                    f,
-                    limits,
-                    Cap::Expansion,
-                    format!(
-                        "expansion stopped after {budget0} steps ({} locations so far)",
-                        g.locations.len()
-                    ),
-                )));
+                return Err(Some(cx.exhausted(e, &g)));
             }
-            if g.edge_total > max_edges {
-                return Err(Some(limit_diag(
-                    f,
-                    limits,
-                    Cap::Edges,
-                    format!("{} locations so far", g.locations.len()),
-                )));
-            }
-            let est = g.bytes + state_bytes * (seen.len() + waiting.len()) as u64;
-            if est > max_bytes {
-                let note = format!(
-                    "{} locations, {} candidate edges so far",
-                    g.locations.len(),
-                    g.edge_total
-                );
-                return Err(Some(limit_diag(
-                    f,
-                    limits,
-                    Cap::Memory(est, max_bytes),
-                    note,
-                )));
-            }
+            cx.check_expanded(&g, &runs)?;
         }
         let Some(ps) = g.protos[ci].take() else {
             continue;
         };
         let active = std::mem::take(&mut g.cores[ci].active);
         let invariant = std::mem::take(&mut g.cores[ci].invariant);
-        let dmax = if loc == 0 || syntactic {
-            0
-        } else {
-            useful_delays(&active, &val, sat)
+        let from = RunState {
+            ci,
+            loc,
+            val,
+            active: &active,
+            invariant: &invariant,
         };
-        let dmin = if loc == 0 || syntactic { 0 } else { 1 };
-        let mut v = val.clone();
-        let mut outcome = Ok(());
-        'delays: for d in dmin..=dmax {
-            if d > 0 {
-                for &c in &active {
-                    let x = &mut v[c as usize];
-                    *x = x.saturating_add(1).min(sat);
-                }
-            }
-            if !syntactic && invariant.iter().any(|&(c, h)| v[c as usize] > h) {
-                break; // larger delays violate it too
-            }
-            if d > 0 {
-                // The valuation after the delay, before the letter: when an earlier state
-                // reached it, its letters and every longer delay have been tried from there
-                // (same core, same clock values), so nothing new follows. This keeps the
-                // exploration linear in the run states instead of states × delays.
-                let key = (ci as u32, v.clone());
-                if waiting.contains(&key) {
-                    break;
-                }
-                if waiting.len() >= max_waiting {
-                    outcome = Err(None);
-                    break;
-                }
-                waiting.insert(key);
-            }
-            'edges: for (k, e) in ps.iter().enumerate() {
-                if !syntactic {
-                    for gd in &e.guard {
-                        let x = v[gd.clock as usize];
-                        if x < gd.lo || gd.hi.is_some_and(|h| x > h) {
-                            continue 'edges;
-                        }
-                    }
-                }
-                g.used[ci][k] = true;
-                let Some(tloc) = g.location(e.core, e.acc, max_loc) else {
-                    outcome = Err(Some(limit_diag(
-                        f,
-                        limits,
-                        Cap::Locations,
-                        format!("{} clocks, δ = {}", nclocks, rational::display(&tba.delta)),
-                    )));
-                    break 'delays;
-                };
-                let mut w = vec![0u32; width].into_boxed_slice();
-                if !syntactic {
-                    for &(c, from) in &e.keep {
-                        w[c as usize] = v[from as usize];
-                    }
-                }
-                let st = (tloc, w);
-                if !seen.contains(&st) {
-                    if seen.len() >= max_states {
-                        outcome = Err(None);
-                        break 'delays;
-                    }
-                    seen.insert(st.clone());
-                    queue.push_back(st);
-                }
-            }
-        }
+        let outcome = cx.explore(&mut g, &mut runs, from, &ps);
         g.protos[ci] = Some(ps);
         g.cores[ci].active = active;
         g.cores[ci].invariant = invariant;
@@ -1623,6 +1676,222 @@ fn build_graph(
     }
     g.finish(tba);
     Ok(())
+}
+
+/// The run states of [`build_graph`]'s exploration.
+struct Runs {
+    seen: HashSet<(u32, Box<[u32]>)>,
+    queue: std::collections::VecDeque<(u32, Box<[u32]>)>,
+    /// Delayed valuations (core, clock values after a delay, before reading a letter) already
+    /// tried.
+    waiting: HashSet<(u32, Box<[u32]>)>,
+    max_states: usize,
+    /// How many delayed valuations may be kept.
+    max_waiting: usize,
+    /// Clock values per run state (0 for the syntactic construction).
+    width: usize,
+    /// Bytes of one run state in `seen` and `queue` (or `waiting`).
+    state_bytes: u64,
+}
+
+impl Runs {
+    /// The initial run state (location 0, every clock 0), reached.
+    fn new(width: usize, max_states: usize) -> Self {
+        let zero: Box<[u32]> = vec![0u32; width].into_boxed_slice();
+        let mut runs = Runs {
+            seen: HashSet::default(),
+            queue: std::collections::VecDeque::new(),
+            waiting: HashSet::default(),
+            max_states,
+            max_waiting: max_states.saturating_mul(4),
+            width,
+            // Its clock values twice, two boxes with the allocator's share, the location and
+            // the hash table's share (with its growth).
+            state_bytes: 8 * width as u64 + 128,
+        };
+        runs.seen.insert((0, zero.clone()));
+        runs.queue.push_back((0, zero));
+        runs
+    }
+
+    /// Estimated bytes of the run states and delayed valuations kept.
+    #[inline]
+    fn bytes(&self) -> u64 {
+        self.state_bytes * (self.seen.len() + self.waiting.len()) as u64
+    }
+}
+
+/// A run state being explored: its core, location and clock values, and the core's active
+/// clocks and invariant.
+struct RunState<'a> {
+    ci: usize,
+    loc: u32,
+    val: Box<[u32]>,
+    active: &'a [u16],
+    invariant: &'a [(u16, u32)],
+}
+
+/// The parameters and limits of one [`build_graph`].
+struct BuildCx<'a> {
+    f: &'a Formula,
+    limits: &'a TbaLimits,
+    max_loc: usize,
+    syntactic: bool,
+    max_edges: u64,
+    max_bytes: u64,
+    /// The expansion-step budget at the start.
+    budget0: u64,
+    nclocks: usize,
+    sat: u32,
+    delta: Q,
+}
+
+impl BuildCx<'_> {
+    /// The `max_memory` limit's diagnostic for the estimate `est`.
+    fn memory(&self, est: u64, note: String) -> Diagnostic {
+        limit_diag(self.f, self.limits, Cap::Memory(est, self.max_bytes), note)
+    }
+
+    /// The diagnostic of an expansion stopped by its steps or the memory estimate.
+    fn exhausted(&self, e: Exhausted, g: &Graph) -> Diagnostic {
+        if let Exhausted::Memory(bytes) = e {
+            let note = format!(
+                "{} locations so far, expanding the edges of one of them",
+                g.locations.len()
+            );
+            return self.memory(bytes, note);
+        }
+        limit_diag(
+            self.f,
+            self.limits,
+            Cap::Expansion,
+            format!(
+                "expansion stopped after {} steps ({} locations so far)",
+                self.budget0,
+                g.locations.len()
+            ),
+        )
+    }
+
+    /// The caps on candidate edges and memory after a core's expansion.
+    fn check_expanded(&self, g: &Graph, runs: &Runs) -> Result<(), Option<Diagnostic>> {
+        if g.edge_total > self.max_edges {
+            return Err(Some(limit_diag(
+                self.f,
+                self.limits,
+                Cap::Edges,
+                format!("{} locations so far", g.locations.len()),
+            )));
+        }
+        let est = g.bytes + runs.bytes();
+        if est > self.max_bytes {
+            let note = format!(
+                "{} locations, {} candidate edges so far",
+                g.locations.len(),
+                g.edge_total
+            );
+            return Err(Some(self.memory(est, note)));
+        }
+        Ok(())
+    }
+
+    /// Every useful delay from the run state `s`, then every candidate edge `ps` of its core
+    /// enabled after it.
+    #[inline]
+    fn explore(
+        &self,
+        g: &mut Graph,
+        runs: &mut Runs,
+        s: RunState,
+        ps: &[Proto],
+    ) -> Result<(), Option<Diagnostic>> {
+        let (syntactic, sat) = (self.syntactic, self.sat);
+        let dmax = if s.loc == 0 || syntactic {
+            0
+        } else {
+            useful_delays(s.active, &s.val, sat)
+        };
+        let dmin = if s.loc == 0 || syntactic { 0 } else { 1 };
+        let mut v = s.val;
+        for d in dmin..=dmax {
+            if d > 0 {
+                for &c in s.active {
+                    let x = &mut v[c as usize];
+                    *x = x.saturating_add(1).min(sat);
+                }
+            }
+            if !syntactic && s.invariant.iter().any(|&(c, h)| v[c as usize] > h) {
+                break; // larger delays violate it too
+            }
+            if d > 0 {
+                // The valuation after the delay, before the letter: when an earlier state
+                // reached it, its letters and every longer delay have been tried from there
+                // (same core, same clock values), so nothing new follows. This keeps the
+                // exploration linear in the run states instead of states × delays.
+                let key = (s.ci as u32, v.clone());
+                if runs.waiting.contains(&key) {
+                    break;
+                }
+                if runs.waiting.len() >= runs.max_waiting {
+                    return Err(None);
+                }
+                runs.waiting.insert(key);
+            }
+            self.take_edges(g, runs, s.ci, &v, ps)?;
+        }
+        Ok(())
+    }
+
+    /// The candidate edges `ps` of core `ci` enabled at the clock values `v`: marked used, and
+    /// their target run states reached.
+    #[inline]
+    fn take_edges(
+        &self,
+        g: &mut Graph,
+        runs: &mut Runs,
+        ci: usize,
+        v: &[u32],
+        ps: &[Proto],
+    ) -> Result<(), Option<Diagnostic>> {
+        'edges: for (k, e) in ps.iter().enumerate() {
+            if !self.syntactic {
+                for gd in &e.guard {
+                    let x = v[gd.clock as usize];
+                    if x < gd.lo || gd.hi.is_some_and(|h| x > h) {
+                        continue 'edges;
+                    }
+                }
+            }
+            g.used[ci][k] = true;
+            let Some(tloc) = g.location(e.core, e.acc, self.max_loc) else {
+                return Err(Some(limit_diag(
+                    self.f,
+                    self.limits,
+                    Cap::Locations,
+                    format!(
+                        "{} clocks, δ = {}",
+                        self.nclocks,
+                        rational::display(&self.delta)
+                    ),
+                )));
+            };
+            let mut w = vec![0u32; runs.width].into_boxed_slice();
+            if !self.syntactic {
+                for &(c, from) in &e.keep {
+                    w[c as usize] = v[from as usize];
+                }
+            }
+            let st = (tloc, w);
+            if !runs.seen.contains(&st) {
+                if runs.seen.len() >= runs.max_states {
+                    return Err(None);
+                }
+                runs.seen.insert(st.clone());
+                runs.queue.push_back(st);
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A core's key: initial or not, and its entries; hashed one word per entry.
