@@ -456,6 +456,27 @@ fn witness_impl(
     // instead of O(states × delays × edges). Every cycle reads a letter (tick steps between
     // waiting states strictly increase a clock), and only states after a position carry
     // acceptance, so accepting components are those of the runs.
+    let init = initial_nodes(tba);
+    let mut succ = Successors {
+        tba,
+        fixed,
+        letter_cache: HashMap::new(),
+    };
+    let g = Graph::explore(
+        init,
+        |n: &Node, out: &mut Vec<(Node, Step)>| succ.push(n, out),
+        max_states,
+        budget,
+        node_bytes(tba),
+    )?;
+    let Some(lasso) = accepting_lasso(tba, &g) else {
+        return Ok(None);
+    };
+    Ok(Some(lasso_word(tba, &g, &lasso, fixed)))
+}
+
+/// The nodes after the first position: the initial state reading each letter of its edges.
+fn initial_nodes(tba: &Tba) -> Vec<(Node, Step)> {
     let zero = TbaState {
         loc: 0,
         clocks: vec![0; tba.clocks.len()].into_boxed_slice(),
@@ -480,94 +501,112 @@ fn witness_impl(
             ));
         }
     }
-    let mut letter_cache: HashMap<u32, Vec<Letter>> = HashMap::new();
-    let g = Graph::explore(
-        init,
-        |n: &Node, out: &mut Vec<(Node, Step)>| {
-            let s = &n.state;
-            let core = tba.locations[s.loc as usize].core;
-            let letters = letter_cache.entry(core).or_insert_with(|| {
-                let mut ls: Vec<Letter> = tba.cores[core as usize]
-                    .edges
-                    .iter()
-                    .map(|e| e.pos)
-                    .collect();
-                ls.sort();
-                ls.dedup();
-                ls
-            });
-            let mut tmp = Vec::new();
-            let mut read = |ticks: u32, out: &mut Vec<(Node, Step)>| {
-                for &a in letters.iter() {
-                    tmp.clear();
-                    tba.step_ticks(s, ticks, a, &mut tmp);
-                    tmp.sort();
-                    tmp.dedup();
-                    for t in tmp.drain(..) {
-                        out.push((
-                            Node {
-                                state: t,
-                                waiting: false,
-                            },
-                            Some(a),
-                        ));
-                    }
-                }
-            };
-            match (fixed, n.waiting) {
-                (Some((t, _)), _) => read(t, out),
-                (None, true) => {
-                    read(0, out);
-                    if let Some(t) = tick(tba, s, true) {
-                        out.push((
-                            Node {
-                                state: t,
-                                waiting: true,
-                            },
-                            None,
-                        ));
-                    }
-                }
-                (None, false) => {
-                    if let Some(t) = tick(tba, s, false) {
-                        out.push((
-                            Node {
-                                state: t,
-                                waiting: true,
-                            },
-                            None,
-                        ));
-                    }
+    init
+}
+
+/// The successors of a node of [`witness_impl`]'s graph, with the letters of each core's
+/// edges computed once.
+struct Successors<'a> {
+    tba: &'a Tba,
+    fixed: Option<(u32, i128)>,
+    letter_cache: HashMap<u32, Vec<Letter>>,
+}
+
+impl Successors<'_> {
+    #[inline]
+    fn push(&mut self, n: &Node, out: &mut Vec<(Node, Step)>) {
+        let (tba, fixed) = (self.tba, self.fixed);
+        let s = &n.state;
+        let core = tba.locations[s.loc as usize].core;
+        let letters = self.letter_cache.entry(core).or_insert_with(|| {
+            let mut ls: Vec<Letter> = tba.cores[core as usize]
+                .edges
+                .iter()
+                .map(|e| e.pos)
+                .collect();
+            ls.sort();
+            ls.dedup();
+            ls
+        });
+        let mut tmp = Vec::new();
+        let mut read = |ticks: u32, out: &mut Vec<(Node, Step)>| {
+            for &a in letters.iter() {
+                tmp.clear();
+                tba.step_ticks(s, ticks, a, &mut tmp);
+                tmp.sort();
+                tmp.dedup();
+                for t in tmp.drain(..) {
+                    out.push((
+                        Node {
+                            state: t,
+                            waiting: false,
+                        },
+                        Some(a),
+                    ));
                 }
             }
-            // Keep one edge per target (the first: smallest letter).
-            let mut seen = BTreeSet::new();
-            out.retain(|(t, _)| seen.insert(t.clone()));
-        },
-        max_states,
-        budget,
-        node_bytes(tba),
-    )?;
-    let full = tba.full_acceptance();
-    let acc = |n: &Node| {
-        if n.waiting {
-            0
-        } else {
-            tba.locations[n.state.loc as usize].acc
+        };
+        match (fixed, n.waiting) {
+            (Some((t, _)), _) => read(t, out),
+            (None, true) => {
+                read(0, out);
+                if let Some(t) = tick(tba, s, true) {
+                    out.push((
+                        Node {
+                            state: t,
+                            waiting: true,
+                        },
+                        None,
+                    ));
+                }
+            }
+            (None, false) => {
+                if let Some(t) = tick(tba, s, false) {
+                    out.push((
+                        Node {
+                            state: t,
+                            waiting: true,
+                        },
+                        None,
+                    ));
+                }
+            }
         }
-    };
-    let Some((s0, in_comp)) = g.accepting_component_at(acc, |n| !n.waiting, full) else {
-        return Ok(None);
-    };
+        // Keep one edge per target (the first: smallest letter).
+        let mut seen = BTreeSet::new();
+        out.retain(|(t, _)| seen.insert(t.clone()));
+    }
+}
+
+/// The acceptance sets a node of [`witness_impl`]'s graph meets (none while waiting).
+fn node_acc(tba: &Tba, n: &Node) -> u64 {
+    if n.waiting {
+        0
+    } else {
+        tba.locations[n.state.loc as usize].acc
+    }
+}
+
+/// An accepting lasso of the graph: the prefix's steps from an initial node, the cycle's,
+/// and the first letter read.
+struct Lasso {
+    prefix: Vec<(u32, usize)>,
+    cycle: Vec<(u32, usize)>,
+    a0: Letter,
+}
+
+/// A lasso through an accepting component, if any.
+fn accepting_lasso(tba: &Tba, g: &Graph<Node, Step>) -> Option<Lasso> {
+    let full = tba.full_acceptance();
+    let acc = |n: &Node| node_acc(tba, n);
+    let (s0, in_comp) = g.accepting_component_at(acc, |n| !n.waiting, full)?;
     let inside = |v: u32| in_comp[v as usize] == 1;
     // Prefix: from an initial node to s0.
     let starts: Vec<u32> = g.init.iter().map(|(v, _)| *v).collect();
-    let Some((_, prefix)) = g.path(&starts, |v| v == s0, |_| true, false) else {
-        return Ok(None);
-    };
+    let (_, prefix) = g.path(&starts, |v| v == s0, |_| true, false)?;
     let first = prefix.first().map_or(s0, |(v, _)| *v);
-    let Some(&(_, Some(a0))) = g.init.iter().find(|(v, _)| *v == first) else {
-        return Ok(None);
+    let &(_, Some(a0)) = g.init.iter().find(|(v, _)| *v == first)? else {
+        return None;
     };
     // Cycle: from s0 through each acceptance set, back to s0.
     let mut cycle: Vec<(u32, usize)> = Vec::new();
@@ -578,20 +617,25 @@ fn witness_impl(
         if has(cur) {
             continue;
         }
-        let Some((end, steps)) = g.path(&[cur], has, inside, true) else {
-            return Ok(None);
-        };
+        let (end, steps) = g.path(&[cur], has, inside, true)?;
         cycle.extend(steps);
         cur = end;
     }
-    let Some((_, back)) = g.path(&[cur], |v| v == s0, inside, cycle.is_empty()) else {
-        return Ok(None);
-    };
+    let (_, back) = g.path(&[cur], |v| v == s0, inside, cycle.is_empty())?;
     cycle.extend(back);
     if cycle.is_empty() {
-        return Ok(None);
+        return None;
     }
-    // The word.
+    Some(Lasso { prefix, cycle, a0 })
+}
+
+/// The lasso word read along `lasso`.
+fn lasso_word(
+    tba: &Tba,
+    g: &Graph<Node, Step>,
+    lasso: &Lasso,
+    fixed: Option<(u32, i128)>,
+) -> LassoWord {
     let name = |a: Letter| -> BTreeSet<String> {
         tba.ir
             .props
@@ -601,7 +645,7 @@ fn witness_impl(
             .map(|(_, p)| p.clone())
             .collect()
     };
-    let mut letters = vec![name(a0)];
+    let mut letters = vec![name(lasso.a0)];
     let mut t: i128 = 0;
     let mut times = vec![rational::q(0)];
     // (ticks elapsed, letter read) of a step
@@ -610,7 +654,7 @@ fn witness_impl(
         (Some(a), Some((_, exact))) => (exact, Some(a)),
         (Some(a), None) => (0, Some(a)),
     };
-    for &st in &prefix {
+    for &st in &lasso.prefix {
         let (d, a) = label(st);
         t += d;
         if let Some(a) = a {
@@ -620,7 +664,7 @@ fn witness_impl(
     }
     let loop_start = letters.len();
     let mut period: i128 = 0;
-    for &st in &cycle {
+    for &st in &lasso.cycle {
         let (d, a) = label(st);
         t += d;
         period += d;
@@ -629,10 +673,10 @@ fn witness_impl(
             times.push(rational::q(t) * tba.delta);
         }
     }
-    Ok(Some(LassoWord {
+    LassoWord {
         letters,
         times,
         loop_start,
         period: rational::q(period) * tba.delta,
-    }))
+    }
 }
