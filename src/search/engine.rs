@@ -262,11 +262,57 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
         if inits.is_empty() {
             return Ok(Err(NoPlanReason::NoInitialState { agent: g }));
         }
+        let (table, succ_off, succ) = self.relaxed_successors(g, si, &inits)?;
+        let n = table.len();
+        // predecessors
+        let (pred_off, pred) = predecessors(n, &succ_off, &succ);
+        // accepting SCCs
+        let aut = &*self.auts[g];
+        let sets = aut.acceptance_sets();
+        let node_acc: Vec<u64> = (0..n)
+            .map(|v| aut.accepting(table.get(v as u32)[1]))
+            .collect();
+        let to_goal = goal_distances(sets, &node_acc, &succ_off, &succ, &pred_off, &pred);
+        let reachable = inits
+            .iter()
+            .filter_map(|&t| table.find(&[si, t]))
+            .any(|v| to_goal[v as usize] != INF);
+        self.relaxed[g] = Some(Relaxed {
+            table,
+            succ_off,
+            succ,
+            acc: node_acc,
+            bits: if sets <= MAX_LAYER_BITS {
+                sets as u32
+            } else {
+                0
+            },
+            pred_off,
+            pred,
+            to_goal,
+            back: fx::map(),
+            reachable,
+        });
+        if reachable {
+            Ok(Ok(()))
+        } else {
+            Ok(Err(NoPlanReason::GeometryAlone { agent: g }))
+        }
+    }
+
+    /// The nodes (cell, automaton state) of agent `g`'s relaxed product reachable from its
+    /// start cell `si` and initial states `inits`, with their successors (offsets, targets).
+    fn relaxed_successors(
+        &mut self,
+        g: usize,
+        si: u32,
+        inits: &[u32],
+    ) -> Result<(StateTable, Vec<u32>, Vec<u32>), Stop> {
         // A relaxed node: its key, successor, predecessor and distance entries (about six
         // successors each).
         self.budget.state_bytes = state_bytes(2) + 56;
         let mut table = StateTable::new(2);
-        for &t in &inits {
+        for &t in inits {
             if table.insert(&[si, t]).1 {
                 self.budget.tick()?;
                 self.budget.relaxed += 1;
@@ -300,88 +346,7 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
             succ_off.push(succ.len() as u32);
             i += 1;
         }
-        let n = table.len();
-        // predecessors
-        let mut count = vec![0u32; n + 1];
-        for &v in &succ {
-            count[v as usize + 1] += 1;
-        }
-        for k in 0..n {
-            count[k + 1] += count[k];
-        }
-        let pred_off = count.clone();
-        let mut fill = count;
-        let mut pred = vec![0u32; succ.len()];
-        for u in 0..n {
-            for &v in &succ[succ_off[u] as usize..succ_off[u + 1] as usize] {
-                pred[fill[v as usize] as usize] = u as u32;
-                fill[v as usize] += 1;
-            }
-        }
-        // accepting SCCs
-        let sets = self.auts[g].acceptance_sets();
-        let full: u64 = if sets >= 64 {
-            u64::MAX
-        } else {
-            (1u64 << sets) - 1
-        };
-        let comp = tarjan(n, &succ_off, &succ);
-        let ncomp = comp.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
-        let node_acc: Vec<u64> = (0..n)
-            .map(|v| self.auts[g].accepting(table.get(v as u32)[1]))
-            .collect();
-        let mut size = vec![0u32; ncomp];
-        let mut acc = vec![0u64; ncomp];
-        for (&c, &a) in comp.iter().zip(&node_acc) {
-            size[c as usize] += 1;
-            acc[c as usize] |= a;
-        }
-        let mut to_goal = vec![INF; n];
-        let mut queue = Vec::new();
-        for v in 0..n {
-            let c = comp[v] as usize;
-            // No self-loops exist (the cell changes at every step), so a cycle needs two states.
-            if size[c] >= 2 && acc[c] & full == full {
-                to_goal[v] = 0;
-                queue.push(v as u32);
-            }
-        }
-        let mut qi = 0;
-        while qi < queue.len() {
-            let v = queue[qi] as usize;
-            qi += 1;
-            for &p in &pred[pred_off[v] as usize..pred_off[v + 1] as usize] {
-                if to_goal[p as usize] == INF {
-                    to_goal[p as usize] = to_goal[v] + 1;
-                    queue.push(p);
-                }
-            }
-        }
-        let reachable = inits
-            .iter()
-            .filter_map(|&t| table.find(&[si, t]))
-            .any(|v| to_goal[v as usize] != INF);
-        self.relaxed[g] = Some(Relaxed {
-            table,
-            succ_off,
-            succ,
-            acc: node_acc,
-            bits: if sets <= MAX_LAYER_BITS {
-                sets as u32
-            } else {
-                0
-            },
-            pred_off,
-            pred,
-            to_goal,
-            back: fx::map(),
-            reachable,
-        });
-        if reachable {
-            Ok(Ok(()))
-        } else {
-            Ok(Err(NoPlanReason::GeometryAlone { agent: g }))
-        }
+        Ok((table, succ_off, succ))
     }
 
     fn h_goal(&self, g: usize, cell: u32, tba: u32) -> u32 {
@@ -607,31 +572,13 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
     pub fn component(&mut self, agents: &[usize]) -> Result<CompResult, Stop> {
         let mut comp = self.make_comp(agents);
         let m = agents.len();
-        // Initial joint states: product of the agents' initial states, agent 0 most significant.
-        let mut per: Vec<Vec<Move>> = Vec::new();
-        for &g in agents {
-            let si = self
-                .grid
-                .index_of(self.model.agents[g].start_cell)
-                .unwrap_or(0) as u32;
-            let inits = self.auts[g].initial(self.letters[g][si as usize]);
-            per.push(inits.into_iter().map(|t| (Dir::N, si, t)).collect());
-        }
-        let mut starts: Vec<Vec<u32>> = Vec::new();
         let mut buf = Vec::new();
-        Self::each_successor(&per, &mut buf, |s| {
-            let mut v = s.to_vec();
-            v[0] = u32::from(comp.initial_differs);
-            starts.push(v);
-            Ok(false)
-        })?;
-        let hstart = |e: &Self, s: &[u32]| -> u32 {
-            (0..m)
-                .map(|a| e.h_goal(agents[a], s[1 + 2 * a], s[2 + 2 * a]))
-                .max()
-                .unwrap_or(0)
-        };
-        let mut bound = starts.iter().map(|s| hstart(self, s)).min().unwrap_or(INF);
+        let starts = self.initial_joint_states(&comp, agents, &mut buf)?;
+        let mut bound = starts
+            .iter()
+            .map(|s| self.h_start(agents, s))
+            .min()
+            .unwrap_or(INF);
         if bound == INF {
             return Ok(CompResult::None(NoPlanReason::GeometryAlone {
                 agent: agents[0],
@@ -645,114 +592,182 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
             self.budget.iterations += 1;
             self.budget.bytes = base + state_bytes(stride) * bad.len() as u64;
             self.budget.state_bytes = state_bytes(stride);
-            let mut table = StateTable::new(stride);
-            let mut parent: Vec<u32> = Vec::new();
+            let mut it = Layers {
+                table: StateTable::new(stride),
+                parent: Vec::new(),
+                next: Vec::new(),
+                next_bound: INF,
+                found: None,
+                buf,
+            };
             let mut layer: Vec<u32> = Vec::new();
             for s in &starts {
-                if hstart(self, s) <= bound {
-                    let (id, new) = table.insert(s);
+                if self.h_start(agents, s) <= bound {
+                    let (id, new) = it.table.insert(s);
                     if new {
                         self.budget.tick()?;
                         self.budget.joint += 1;
-                        parent.push(INF);
+                        it.parent.push(INF);
                         layer.push(id);
                     }
                 }
             }
-            let mut next_bound = INF;
             // best: (cycle length, state id, cycle states)
             let mut best: Option<(u32, u32, Vec<Vec<u32>>)> = None;
             let mut depth = 0u32;
             while !layer.is_empty() {
-                let mut next_layer = Vec::new();
                 for chunk in layer.chunks(CHUNK) {
                     let states: Vec<Vec<u32>> =
-                        chunk.iter().map(|&id| table.get(id).to_vec()).collect();
+                        chunk.iter().map(|&id| it.table.get(id).to_vec()).collect();
                     // candidate tests
-                    for (k, st) in states.iter().enumerate() {
-                        if st[0] == 0
-                            && (0..m)
-                                .all(|a| self.h_goal(agents[a], st[1 + 2 * a], st[2 + 2 * a]) == 0)
-                            && bad.find(st).is_none()
-                        {
-                            let cap = best.as_ref().map(|b| b.0 - 1);
-                            if cap.is_some_and(|c| c < 2) {
-                                continue;
-                            }
-                            self.budget.cycle_tests += 1;
-                            match self.cycle(&mut comp, st, cap)? {
-                                CycleResult::Found(c, cyc) => {
-                                    best = Some((c, chunk[k], cyc));
-                                }
-                                CycleResult::Exhausted => {
-                                    if cap.is_none() {
-                                        bad.insert(st);
-                                    }
-                                }
-                                CycleResult::Capped => {}
-                            }
-                        }
-                    }
+                    self.test_candidates(&mut comp, chunk, &states, &mut bad, &mut best)?;
                     if best.is_some() {
                         continue;
                     }
                     if depth >= bound {
                         // Not expanded: their successors have f ≥ bound + 1.
-                        next_bound = next_bound.min(bound + 1);
+                        it.next_bound = it.next_bound.min(bound + 1);
                         continue;
                     }
                     let limit = bound - depth - 1;
-                    let prunes = vec![Prune::Goal(limit); states.len()];
-                    let moves = self.batch_moves(&comp, &states, &prunes)?;
-                    for (k, per) in moves.iter().enumerate() {
-                        let pid = chunk[k];
-                        // States pruned by the bound, for the next bound.
-                        let stf = &states[k];
-                        let min_pruned = self.min_pruned(&comp, stf, depth, Prune::Goal(limit));
-                        next_bound = next_bound.min(min_pruned);
-                        let (table_r, parent_r, next_r, budget) =
-                            (&mut table, &mut parent, &mut next_layer, &mut self.budget);
-                        Self::each_successor(per, &mut buf, |s| {
-                            let (id, new) = table_r.insert(s);
-                            if new {
-                                budget.tick()?;
-                                budget.joint += 1;
-                                parent_r.push(pid);
-                                next_r.push(id);
-                            }
-                            Ok(false)
-                        })?;
-                    }
+                    self.expand_goal_chunk(&comp, chunk, &states, depth, limit, &mut it)?;
                 }
                 if best.is_some() {
                     break;
                 }
-                layer = next_layer;
+                layer = std::mem::take(&mut it.next);
                 depth += 1;
             }
             if let Some((_, id, cyc)) = best {
-                let mut prefix = Vec::new();
-                let mut v = id;
-                while v != INF {
-                    prefix.push(table.get(v).to_vec());
-                    v = parent[v as usize];
-                }
-                prefix.reverse();
+                let prefix = it.path(id, stride);
                 let loop_start = prefix.len() - 1;
                 let mut states = prefix;
                 states.extend(cyc.into_iter().skip(1));
                 return Ok(CompResult::Found(Lasso { states, loop_start }));
             }
-            if next_bound == INF {
+            if it.next_bound == INF {
                 return Ok(CompResult::None(NoPlanReason::Exhausted {
                     agents: agents.to_vec(),
                     // Only those this search met: a failure elsewhere decides nothing here.
                     solver_failures: self.solver_failed.len() as u64,
-                    states: table.len() as u64,
+                    states: it.table.len() as u64,
                 }));
             }
-            bound = next_bound;
+            bound = it.next_bound;
+            buf = it.buf;
         }
+    }
+
+    /// Initial joint states: product of the agents' initial states, agent 0 most significant.
+    fn initial_joint_states(
+        &mut self,
+        comp: &Comp,
+        agents: &[usize],
+        buf: &mut Vec<u32>,
+    ) -> Result<Vec<Vec<u32>>, Stop> {
+        let mut per: Vec<Vec<Move>> = Vec::new();
+        for &g in agents {
+            let si = self
+                .grid
+                .index_of(self.model.agents[g].start_cell)
+                .unwrap_or(0) as u32;
+            let inits = self.auts[g].initial(self.letters[g][si as usize]);
+            per.push(inits.into_iter().map(|t| (Dir::N, si, t)).collect());
+        }
+        let mut starts: Vec<Vec<u32>> = Vec::new();
+        Self::each_successor(&per, buf, |s| {
+            let mut v = s.to_vec();
+            v[0] = u32::from(comp.initial_differs);
+            starts.push(v);
+            Ok(false)
+        })?;
+        Ok(starts)
+    }
+
+    /// The heuristic of a joint start state: the largest of the agents' distances to an
+    /// accepting component.
+    fn h_start(&self, agents: &[usize], s: &[u32]) -> u32 {
+        (0..agents.len())
+            .map(|a| self.h_goal(agents[a], s[1 + 2 * a], s[2 + 2 * a]))
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Tests the joint states of a chunk (ids `chunk`) that may start the cycle: each at the
+    /// goal for every agent and not known `bad`; the shortest cycle found goes to `best`.
+    fn test_candidates(
+        &mut self,
+        comp: &mut Comp,
+        chunk: &[u32],
+        states: &[Vec<u32>],
+        bad: &mut StateTable,
+        best: &mut Option<(u32, u32, Vec<Vec<u32>>)>,
+    ) -> Result<(), Stop> {
+        let m = comp.agents.len();
+        for (k, st) in states.iter().enumerate() {
+            if st[0] == 0
+                && (0..m).all(|a| self.h_goal(comp.agents[a], st[1 + 2 * a], st[2 + 2 * a]) == 0)
+                && bad.find(st).is_none()
+            {
+                let cap = best.as_ref().map(|b| b.0 - 1);
+                if cap.is_some_and(|c| c < 2) {
+                    continue;
+                }
+                self.budget.cycle_tests += 1;
+                match self.cycle(comp, st, cap)? {
+                    CycleResult::Found(c, cyc) => {
+                        *best = Some((c, chunk[k], cyc));
+                    }
+                    CycleResult::Exhausted => {
+                        if cap.is_none() {
+                            bad.insert(st);
+                        }
+                    }
+                    CycleResult::Capped => {}
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Expands the joint states of a chunk at `depth` towards the goal, within `limit` more
+    /// steps: their new successors go to the next layer, the pruned ones bound the next
+    /// iteration.
+    fn expand_goal_chunk(
+        &mut self,
+        comp: &Comp,
+        chunk: &[u32],
+        states: &[Vec<u32>],
+        depth: u32,
+        limit: u32,
+        it: &mut Layers,
+    ) -> Result<(), Stop> {
+        let prunes = vec![Prune::Goal(limit); states.len()];
+        let moves = self.batch_moves(comp, states, &prunes)?;
+        for (k, per) in moves.iter().enumerate() {
+            let pid = chunk[k];
+            // States pruned by the bound, for the next bound.
+            let stf = &states[k];
+            let min_pruned = self.min_pruned(comp, stf, depth, Prune::Goal(limit));
+            it.next_bound = it.next_bound.min(min_pruned);
+            let (table_r, parent_r, next_r, budget) = (
+                &mut it.table,
+                &mut it.parent,
+                &mut it.next,
+                &mut self.budget,
+            );
+            Self::each_successor(per, &mut it.buf, |s| {
+                let (id, new) = table_r.insert(s);
+                if new {
+                    budget.tick()?;
+                    budget.joint += 1;
+                    parent_r.push(pid);
+                    next_r.push(id);
+                }
+                Ok(false)
+            })?;
+        }
+        Ok(())
     }
 
     /// The smallest `depth + 1 + h` over the geometric successors of `st` that the bound
@@ -824,6 +839,71 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
         cap: Option<u32>,
     ) -> Result<CycleResult, Stop> {
         let m = comp.agents.len();
+        let Some(lower) = self.cycle_lower_bound(comp, s) else {
+            // Not even some agent's relaxed product has an accepting cycle through it.
+            return Ok(CycleResult::Exhausted);
+        };
+        if cap.is_some_and(|c| lower > c) {
+            return Ok(CycleResult::Capped);
+        }
+        let stride = 1 + 2 * m + 2;
+        self.budget.state_bytes = state_bytes(stride);
+        let mut bound = lower;
+        let mut buf = Vec::new();
+        loop {
+            if cap.is_some_and(|c| bound > c) {
+                return Ok(CycleResult::Capped);
+            }
+            let mut it = Layers {
+                table: StateTable::new(stride),
+                parent: Vec::new(),
+                next: Vec::new(),
+                next_bound: INF,
+                found: None,
+                buf,
+            };
+            let m0 = self.joint_acc(comp, s);
+            let mut root = s.to_vec();
+            root.push(m0 as u32);
+            root.push((m0 >> 32) as u32);
+            it.table.insert(&root);
+            self.budget.tick()?;
+            self.budget.joint += 1;
+            it.parent.push(INF);
+            let mut layer = vec![0u32];
+            let mut depth = 0u32;
+            while !layer.is_empty() && it.found.is_none() && depth < bound {
+                let limit = bound - depth - 1;
+                for chunk in layer.chunks(CHUNK) {
+                    if it.found.is_some() {
+                        break;
+                    }
+                    self.expand_cycle_chunk(comp, s, chunk, depth, limit, &mut it)?;
+                }
+                layer = std::mem::take(&mut it.next);
+                depth += 1;
+            }
+            if let Some(last) = it.found {
+                let path = it.path(last, 1 + 2 * m);
+                return Ok(CycleResult::Found(path.len() as u32, path));
+            }
+            // Nodes at depth == bound were not expanded: they bound the next iteration too.
+            if !layer.is_empty() {
+                it.next_bound = it.next_bound.min(bound + 1);
+            }
+            if it.next_bound == INF {
+                return Ok(CycleResult::Exhausted);
+            }
+            bound = it.next_bound.max(bound + 1);
+            buf = it.buf;
+        }
+    }
+
+    /// The back-distances of each agent to `s` (into `comp.back`) and the length bound they
+    /// give a cycle through `s` (at least 2); `None` when some agent has no accepting cycle
+    /// through its part of `s`.
+    fn cycle_lower_bound(&mut self, comp: &mut Comp, s: &[u32]) -> Option<u32> {
+        let m = comp.agents.len();
         comp.back = Vec::with_capacity(m);
         let mut lower = 2u32;
         for a in 0..m {
@@ -840,122 +920,111 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
             };
             comp.back.push(dist);
             if lb == INF {
-                // Not even the agent's relaxed product has an accepting cycle through it.
-                return Ok(CycleResult::Exhausted);
+                return None;
             }
             lower = lower.max(lb);
         }
-        if cap.is_some_and(|c| lower > c) {
-            return Ok(CycleResult::Capped);
-        }
-        let stride = 1 + 2 * m + 2;
+        Some(lower)
+    }
+
+    /// Expands the nodes (joint state, acceptance sets met) of a chunk at `depth` of the
+    /// cycle search through `s`, within `limit` more steps; `it.found` is set to the node from
+    /// which `s` is reached with every set met.
+    fn expand_cycle_chunk(
+        &mut self,
+        comp: &Comp,
+        s: &[u32],
+        chunk: &[u32],
+        depth: u32,
+        limit: u32,
+        it: &mut Layers,
+    ) -> Result<(), Stop> {
+        let m = comp.agents.len();
         let full = comp.full;
-        self.budget.state_bytes = state_bytes(stride);
-        let mut bound = lower;
-        let mut buf = Vec::new();
-        loop {
-            if cap.is_some_and(|c| bound > c) {
-                return Ok(CycleResult::Capped);
-            }
-            let mut table = StateTable::new(stride);
-            let mut parent: Vec<u32> = Vec::new();
-            let m0 = self.joint_acc(comp, s);
-            let mut root = s.to_vec();
-            root.push(m0 as u32);
-            root.push((m0 >> 32) as u32);
-            table.insert(&root);
-            self.budget.tick()?;
-            self.budget.joint += 1;
-            parent.push(INF);
-            let mut layer = vec![0u32];
-            let mut depth = 0u32;
-            let mut next_bound = INF;
-            let mut found: Option<u32> = None;
-            while !layer.is_empty() && found.is_none() && depth < bound {
-                let mut next_layer = Vec::new();
-                let limit = bound - depth - 1;
-                for chunk in layer.chunks(CHUNK) {
-                    if found.is_some() {
-                        break;
-                    }
-                    let nodes: Vec<Vec<u32>> =
-                        chunk.iter().map(|&id| table.get(id).to_vec()).collect();
-                    let states: Vec<Vec<u32>> =
-                        nodes.iter().map(|n| n[..1 + 2 * m].to_vec()).collect();
-                    let prunes: Vec<Prune> = nodes
-                        .iter()
-                        .map(|n| {
-                            Prune::Back(
-                                limit,
-                                u64::from(n[1 + 2 * m]) | (u64::from(n[2 + 2 * m]) << 32),
-                            )
-                        })
-                        .collect();
-                    let moves = self.batch_moves(comp, &states, &prunes)?;
-                    for (k, per) in moves.iter().enumerate() {
-                        let pid = chunk[k];
-                        let node = &nodes[k];
-                        let mask = u64::from(node[1 + 2 * m]) | (u64::from(node[2 + 2 * m]) << 32);
-                        next_bound = next_bound.min(self.min_pruned(
-                            comp,
-                            &states[k],
-                            depth,
-                            Prune::Back(limit, mask),
-                        ));
-                        let mut hit = None;
-                        let auts = &self.auts;
-                        let (table_r, parent_r, next_r, budget) =
-                            (&mut table, &mut parent, &mut next_layer, &mut self.budget);
-                        let done = Self::each_successor(per, &mut buf, |st| {
-                            let mut acc = 0u64;
-                            for (a, &g) in comp.agents.iter().enumerate() {
-                                acc |= shl(auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
-                            }
-                            let mask2 = mask | acc;
-                            if st == s && mask2 & full == full {
-                                hit = Some(pid);
-                                return Ok(true);
-                            }
-                            let mut key = st.to_vec();
-                            key.push(mask2 as u32);
-                            key.push((mask2 >> 32) as u32);
-                            let (id, new) = table_r.insert(&key);
-                            if new {
-                                budget.tick()?;
-                                budget.joint += 1;
-                                parent_r.push(pid);
-                                next_r.push(id);
-                            }
-                            Ok(false)
-                        })?;
-                        if done {
-                            found = hit;
-                            break;
-                        }
-                    }
+        let nodes: Vec<Vec<u32>> = chunk.iter().map(|&id| it.table.get(id).to_vec()).collect();
+        let states: Vec<Vec<u32>> = nodes.iter().map(|n| n[..1 + 2 * m].to_vec()).collect();
+        let prunes: Vec<Prune> = nodes
+            .iter()
+            .map(|n| {
+                Prune::Back(
+                    limit,
+                    u64::from(n[1 + 2 * m]) | (u64::from(n[2 + 2 * m]) << 32),
+                )
+            })
+            .collect();
+        let moves = self.batch_moves(comp, &states, &prunes)?;
+        for (k, per) in moves.iter().enumerate() {
+            let pid = chunk[k];
+            let node = &nodes[k];
+            let mask = u64::from(node[1 + 2 * m]) | (u64::from(node[2 + 2 * m]) << 32);
+            it.next_bound = it.next_bound.min(self.min_pruned(
+                comp,
+                &states[k],
+                depth,
+                Prune::Back(limit, mask),
+            ));
+            let mut hit = None;
+            let auts = &self.auts;
+            let (table_r, parent_r, next_r, budget) = (
+                &mut it.table,
+                &mut it.parent,
+                &mut it.next,
+                &mut self.budget,
+            );
+            let done = Self::each_successor(per, &mut it.buf, |st| {
+                let mut acc = 0u64;
+                for (a, &g) in comp.agents.iter().enumerate() {
+                    acc |= shl(auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
                 }
-                layer = next_layer;
-                depth += 1;
-            }
-            if let Some(last) = found {
-                let mut path = Vec::new();
-                let mut v = last;
-                while v != INF {
-                    path.push(table.get(v)[..1 + 2 * m].to_vec());
-                    v = parent[v as usize];
+                let mask2 = mask | acc;
+                if st == s && mask2 & full == full {
+                    hit = Some(pid);
+                    return Ok(true);
                 }
-                path.reverse();
-                return Ok(CycleResult::Found(path.len() as u32, path));
+                let mut key = st.to_vec();
+                key.push(mask2 as u32);
+                key.push((mask2 >> 32) as u32);
+                let (id, new) = table_r.insert(&key);
+                if new {
+                    budget.tick()?;
+                    budget.joint += 1;
+                    parent_r.push(pid);
+                    next_r.push(id);
+                }
+                Ok(false)
+            })?;
+            if done {
+                it.found = hit;
+                break;
             }
-            // Nodes at depth == bound were not expanded: they bound the next iteration too.
-            if !layer.is_empty() {
-                next_bound = next_bound.min(bound + 1);
-            }
-            if next_bound == INF {
-                return Ok(CycleResult::Exhausted);
-            }
-            bound = next_bound.max(bound + 1);
         }
+        Ok(())
+    }
+}
+
+/// The layers of one iteration of an iterative-deepening search ([`Engine::component`],
+/// [`Engine::cycle_search`]): the nodes reached, each one's parent, the next layer, the
+/// smallest bound that pruned something, the node that closed a cycle, and a scratch buffer.
+struct Layers {
+    table: StateTable,
+    parent: Vec<u32>,
+    next: Vec<u32>,
+    next_bound: u32,
+    found: Option<u32>,
+    buf: Vec<u32>,
+}
+
+impl Layers {
+    /// The first `width` values of the nodes on the path from a root to `last`, root first.
+    fn path(&self, last: u32, width: usize) -> Vec<Vec<u32>> {
+        let mut path = Vec::new();
+        let mut v = last;
+        while v != INF {
+            path.push(self.table.get(v)[..width].to_vec());
+            v = self.parent[v as usize];
+        }
+        path.reverse();
+        path
     }
 }
 
@@ -966,6 +1035,77 @@ pub(crate) enum CycleResult {
     Exhausted,
     /// None of length `≤ cap`.
     Capped,
+}
+
+/// The predecessors (offsets, sources) of the graph with successors `succ_off`, `succ` on `n`
+/// nodes.
+fn predecessors(n: usize, succ_off: &[u32], succ: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut count = vec![0u32; n + 1];
+    for &v in succ {
+        count[v as usize + 1] += 1;
+    }
+    for k in 0..n {
+        count[k + 1] += count[k];
+    }
+    let pred_off = count.clone();
+    let mut fill = count;
+    let mut pred = vec![0u32; succ.len()];
+    for u in 0..n {
+        for &v in &succ[succ_off[u] as usize..succ_off[u + 1] as usize] {
+            pred[fill[v as usize] as usize] = u as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    (pred_off, pred)
+}
+
+/// Per node, the steps to an accepting strongly connected component (one with a cycle that
+/// meets all `sets` acceptance sets; `node_acc`: each node's sets), `INF` when none is
+/// reachable.
+fn goal_distances(
+    sets: usize,
+    node_acc: &[u64],
+    succ_off: &[u32],
+    succ: &[u32],
+    pred_off: &[u32],
+    pred: &[u32],
+) -> Vec<u32> {
+    let n = node_acc.len();
+    let full: u64 = if sets >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << sets) - 1
+    };
+    let comp = tarjan(n, succ_off, succ);
+    let ncomp = comp.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+    let mut size = vec![0u32; ncomp];
+    let mut acc = vec![0u64; ncomp];
+    for (&c, &a) in comp.iter().zip(node_acc) {
+        size[c as usize] += 1;
+        acc[c as usize] |= a;
+    }
+    let mut to_goal = vec![INF; n];
+    let mut queue = Vec::new();
+    for v in 0..n {
+        let c = comp[v] as usize;
+        // No self-loops exist (the cell changes at every step), so a cycle needs two states.
+        if size[c] >= 2 && acc[c] & full == full {
+            to_goal[v] = 0;
+            queue.push(v as u32);
+        }
+    }
+    let mut qi = 0;
+    while qi < queue.len() {
+        let v = queue[qi] as usize;
+        qi += 1;
+        for &p in &pred[pred_off[v] as usize..pred_off[v + 1] as usize] {
+            if to_goal[p as usize] == INF {
+                to_goal[p as usize] = to_goal[v] + 1;
+                queue.push(p);
+            }
+        }
+    }
+    to_goal
 }
 
 /// Strongly connected components (iterative Tarjan); component ids in completion order.
