@@ -617,60 +617,8 @@ impl<'a> Checker<'a> {
         for (k, e) in m {
             let s = e.span;
             match k {
-                "Q" | "R" | "P" => {
-                    if let Some(v) = self.weight(e) {
-                        let (code, ok, what) = match k {
-                            "Q" => (
-                                "E0310",
-                                v[0] >= 0.0 && v[1] >= 0.0,
-                                "positive semidefinite (Q ⪰ 0): its entries must be ≥ 0",
-                            ),
-                            "R" => (
-                                "E0311",
-                                v[0] > 0.0 && v[1] > 0.0,
-                                "positive definite (R ≻ 0): its entries must be > 0",
-                            ),
-                            _ => (
-                                "E0312",
-                                v[0] > 0.0 && v[1] > 0.0,
-                                "positive definite (P ≻ 0): its entries must be > 0",
-                            ),
-                        };
-                        if ok {
-                            match k {
-                                "Q" => c.q = set(v, s),
-                                "R" => c.r = set(v, s),
-                                _ => c.p = set(v, s),
-                            }
-                        } else {
-                            self.err(
-                                Diagnostic::error(code, format!("`{k}` must be {what}"))
-                                    .at(e.value.span(), format!("diag({}, {})", v[0], v[1])),
-                            );
-                        }
-                    }
-                }
-                "terminal" => {
-                    if let Some(v) = self.pos_real(e, "E0308", "the terminal radius `terminal`") {
-                        match self.rh {
-                            Some(rh) if v < rh => c.terminal = set(v, s),
-                            Some(rh) => {
-                                let mut d = Diagnostic::error(
-                                    "E0309",
-                                    "the terminal radius must be smaller than the inscribed radius r_h",
-                                )
-                                .at(e.value.span(), format!("ε = {v}"))
-                                .with_note(format!("r_h = √3/2 · hex_side = {rh}"))
-                                .with_help("the terminal ball must lie inside the target cell; try `rh / 4`");
-                                if let Some((_, hs)) = self.hex_side {
-                                    d = d.with_label(hs, "hex side");
-                                }
-                                self.err(d);
-                            }
-                            None => {}
-                        }
-                    }
-                }
+                "Q" | "R" | "P" => self.controller_weight(k, e, &mut c),
+                "terminal" => self.controller_terminal(e, &mut c),
                 "backoff" => {
                     if let Some(v) = self.entry_const(e).map(CVal::to_f64) {
                         if v >= 0.0 && v.is_finite() {
@@ -717,6 +665,72 @@ impl<'a> Checker<'a> {
                 }
             }
         }
+        self.check_backoff(&c);
+        c
+    }
+
+    /// `Q`, `R` or `P` of the `controller` block (E0310–E0312).
+    fn controller_weight(&mut self, k: &str, e: &'a Entry, c: &mut Controller) {
+        let s = e.span;
+        if let Some(v) = self.weight(e) {
+            let (code, ok, what) = match k {
+                "Q" => (
+                    "E0310",
+                    v[0] >= 0.0 && v[1] >= 0.0,
+                    "positive semidefinite (Q ⪰ 0): its entries must be ≥ 0",
+                ),
+                "R" => (
+                    "E0311",
+                    v[0] > 0.0 && v[1] > 0.0,
+                    "positive definite (R ≻ 0): its entries must be > 0",
+                ),
+                _ => (
+                    "E0312",
+                    v[0] > 0.0 && v[1] > 0.0,
+                    "positive definite (P ≻ 0): its entries must be > 0",
+                ),
+            };
+            if ok {
+                match k {
+                    "Q" => c.q = set(v, s),
+                    "R" => c.r = set(v, s),
+                    _ => c.p = set(v, s),
+                }
+            } else {
+                self.err(
+                    Diagnostic::error(code, format!("`{k}` must be {what}"))
+                        .at(e.value.span(), format!("diag({}, {})", v[0], v[1])),
+                );
+            }
+        }
+    }
+
+    /// `terminal` of the `controller` block (E0308, E0309).
+    fn controller_terminal(&mut self, e: &'a Entry, c: &mut Controller) {
+        let s = e.span;
+        if let Some(v) = self.pos_real(e, "E0308", "the terminal radius `terminal`") {
+            match self.rh {
+                Some(rh) if v < rh => c.terminal = set(v, s),
+                Some(rh) => {
+                    let mut d = Diagnostic::error(
+                        "E0309",
+                        "the terminal radius must be smaller than the inscribed radius r_h",
+                    )
+                    .at(e.value.span(), format!("ε = {v}"))
+                    .with_note(format!("r_h = √3/2 · hex_side = {rh}"))
+                    .with_help("the terminal ball must lie inside the target cell; try `rh / 4`");
+                    if let Some((_, hs)) = self.hex_side {
+                        d = d.with_label(hs, "hex side");
+                    }
+                    self.err(d);
+                }
+                None => {}
+            }
+        }
+    }
+
+    /// The back-off must leave a terminal set (E0338).
+    fn check_backoff(&mut self, c: &Controller) {
         if c.backoff.value >= c.terminal.value
             && (c.backoff.span.is_some() || c.terminal.span.is_some())
         {
@@ -745,7 +759,6 @@ impl<'a> Checker<'a> {
             }
             self.err(d);
         }
-        c
     }
 
     /// `diag(A, B)`.
