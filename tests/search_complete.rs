@@ -79,7 +79,6 @@ fn brute(
     oracle: &dyn TransitionOracle,
 ) -> Option<Lasso> {
     let grid = &model.grid;
-    let t: Q = model.timing.step;
     let off_centre = comp.iter().any(|&g| {
         let a = &model.agents[g];
         let c = grid.center(a.start_cell);
@@ -99,51 +98,115 @@ fn brute(
         }
         m
     };
-    let succs = |s: &JState| -> Vec<JState> {
-        let mut per: Vec<Vec<(Hex, TestState)>> = Vec::new();
-        for (a, &g) in comp.iter().enumerate() {
-            let mut opts = Vec::new();
-            for d in Dir::ALL {
-                let to = s.1[a].step(d);
-                if !grid.contains(to) {
-                    continue;
-                }
-                let key = TransitionKey {
-                    agent: g,
-                    cell: s.1[a],
-                    dir: d,
-                    context: model.agents[g]
-                        .neighbours
-                        .iter()
-                        .map(|j| s.1[comp.iter().position(|x| x == j).unwrap()])
-                        .collect(),
-                    initial: s.0,
-                };
-                if !oracle.decide(&key).enabled {
-                    continue;
-                }
-                for t2 in tasks[g].successors(&s.2[a], &t, letter(model, g, &tasks[g], to)) {
-                    opts.push((to, t2));
-                }
+    let inits = initial_states(model, comp, tasks, off_centre);
+    let p = explore(inits, |s| joint_successors(model, comp, tasks, oracle, s));
+    let n = p.states.len();
+    assert!(n < 400_000, "brute force instance too large: {n}");
+    let accs: Vec<u64> = p.states.iter().map(acc).collect();
+    let (scc, nscc) = kosaraju(&p.edges);
+    let mut has_edge = vec![false; nscc];
+    let mut cover = vec![0u64; nscc];
+    for v in 0..n {
+        cover[scc[v]] |= accs[v];
+        for &w in &p.edges[v] {
+            if scc[w] == scc[v] {
+                has_edge[scc[v]] = true;
             }
-            per.push(opts);
         }
-        let mut out: Vec<JState> = vec![(false, vec![], vec![])];
-        for opts in per {
-            let mut next = Vec::new();
-            for o in &out {
-                for (c, t2) in &opts {
-                    let mut n = o.clone();
-                    n.1.push(*c);
-                    n.2.push(t2.clone());
-                    next.push(n);
-                }
+    }
+    let good: Vec<usize> = (0..n)
+        .filter(|&v| has_edge[scc[v]] && cover[scc[v]] == full)
+        .collect();
+    let l = good.iter().map(|&v| p.dist[v]).min()?;
+    // shortest accepting cycle through each good state at depth l; the first such state in
+    // breadth-first order (= lexicographic order of its prefix) with the shortest cycle wins
+    let mut best: Option<(usize, Vec<usize>, usize)> = None; // (c, cycle states, s)
+    for &s in good.iter().filter(|&&v| p.dist[v] == l) {
+        if let Some((c, cyc)) = shortest_cycle(&p.edges, &accs, full, s) {
+            if best.as_ref().is_none_or(|b| c < b.0) {
+                best = Some((c, cyc, s));
             }
-            out = next;
         }
-        out
-    };
-    // initial states
+    }
+    let (c, cyc, s) = best.expect("a good state without a cycle");
+    let mut prefix = vec![];
+    let mut v = s;
+    while v != usize::MAX {
+        prefix.push(v);
+        v = p.parent[v];
+    }
+    prefix.reverse();
+    prefix.pop(); // s starts the cycle
+    let all: Vec<usize> = prefix.into_iter().chain(cyc).collect();
+    let cells = (0..comp.len())
+        .map(|a| all.iter().map(|&v| p.states[v].1[a]).collect())
+        .collect();
+    Some(Lasso { l, c, cells })
+}
+
+/// The joint successors of `s`: every combination of the agents' enabled moves with their
+/// automaton successors.
+fn joint_successors(
+    model: &Model,
+    comp: &[usize],
+    tasks: &[TestTask],
+    oracle: &dyn TransitionOracle,
+    s: &JState,
+) -> Vec<JState> {
+    let grid = &model.grid;
+    let t: Q = model.timing.step;
+    let mut per: Vec<Vec<(Hex, TestState)>> = Vec::new();
+    for (a, &g) in comp.iter().enumerate() {
+        let mut opts = Vec::new();
+        for d in Dir::ALL {
+            let to = s.1[a].step(d);
+            if !grid.contains(to) {
+                continue;
+            }
+            let key = TransitionKey {
+                agent: g,
+                cell: s.1[a],
+                dir: d,
+                context: model.agents[g]
+                    .neighbours
+                    .iter()
+                    .map(|j| s.1[comp.iter().position(|x| x == j).unwrap()])
+                    .collect(),
+                initial: s.0,
+            };
+            if !oracle.decide(&key).enabled {
+                continue;
+            }
+            for t2 in tasks[g].successors(&s.2[a], &t, letter(model, g, &tasks[g], to)) {
+                opts.push((to, t2));
+            }
+        }
+        per.push(opts);
+    }
+    let mut out: Vec<JState> = vec![(false, vec![], vec![])];
+    for opts in per {
+        let mut next = Vec::new();
+        for o in &out {
+            for (c, t2) in &opts {
+                let mut n = o.clone();
+                n.1.push(*c);
+                n.2.push(t2.clone());
+                next.push(n);
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+/// The initial joint states: the start cells with every combination of initial automaton
+/// states.
+fn initial_states(
+    model: &Model,
+    comp: &[usize],
+    tasks: &[TestTask],
+    off_centre: bool,
+) -> Vec<JState> {
     let mut inits: Vec<JState> = vec![(off_centre, vec![], vec![])];
     for &g in comp {
         let c = model.agents[g].start_cell;
@@ -158,7 +221,19 @@ fn brute(
         }
         inits = next;
     }
-    // BFS
+    inits
+}
+
+/// The reachable joint product, breadth first: states, their depth and BFS parent, and edges.
+struct Product {
+    states: Vec<JState>,
+    dist: Vec<usize>,
+    parent: Vec<usize>,
+    edges: Vec<Vec<usize>>,
+}
+
+/// BFS from `inits` with the successors `succs`.
+fn explore(inits: Vec<JState>, succs: impl Fn(&JState) -> Vec<JState>) -> Product {
     let mut ids: HashMap<JState, usize> = HashMap::new();
     let mut states: Vec<JState> = Vec::new();
     let mut dist: Vec<usize> = Vec::new();
@@ -193,10 +268,19 @@ fn brute(
         edges.resize(edges.len().max(v + 1), Vec::new());
         edges[v] = e;
     }
-    let n = states.len();
-    edges.resize(n, Vec::new());
-    assert!(n < 400_000, "brute force instance too large: {n}");
-    // Kosaraju: order by finish time, then components on the reverse graph.
+    edges.resize(states.len(), Vec::new());
+    Product {
+        states,
+        dist,
+        parent,
+        edges,
+    }
+}
+
+/// Kosaraju: order by finish time, then components on the reverse graph. The component of
+/// each node, and the number of components.
+fn kosaraju(edges: &[Vec<usize>]) -> (Vec<usize>, usize) {
+    let n = edges.len();
     let mut order = Vec::new();
     let mut vis = vec![false; n];
     for r in 0..n {
@@ -242,71 +326,46 @@ fn brute(
         }
         nscc += 1;
     }
-    let mut has_edge = vec![false; nscc];
-    let mut cover = vec![0u64; nscc];
-    for v in 0..n {
-        cover[scc[v]] |= acc(&states[v]);
+    (scc, nscc)
+}
+
+/// The shortest cycle through `s` that meets every acceptance set (`accs`: each state's):
+/// its length and states from `s` on, breadth first over (state, sets met).
+fn shortest_cycle(
+    edges: &[Vec<usize>],
+    accs: &[u64],
+    full: u64,
+    s: usize,
+) -> Option<(usize, Vec<usize>)> {
+    let m0 = accs[s];
+    let mut seen: HashMap<Node, (usize, Option<Node>)> = HashMap::new();
+    let mut q = VecDeque::new();
+    seen.insert((s, m0), (0, None));
+    q.push_back((s, m0));
+    let mut found = None;
+    'bfs: while let Some((v, m)) = q.pop_front() {
+        let d = seen[&(v, m)].0;
         for &w in &edges[v] {
-            if scc[w] == scc[v] {
-                has_edge[scc[v]] = true;
+            let m2 = m | accs[w];
+            if w == s && m2 == full {
+                found = Some((d + 1, (v, m)));
+                break 'bfs;
+            }
+            if let std::collections::hash_map::Entry::Vacant(e) = seen.entry((w, m2)) {
+                e.insert((d + 1, Some((v, m))));
+                q.push_back((w, m2));
             }
         }
     }
-    let good: Vec<usize> = (0..n)
-        .filter(|&v| has_edge[scc[v]] && cover[scc[v]] == full)
-        .collect();
-    let l = good.iter().map(|&v| dist[v]).min()?;
-    // shortest accepting cycle through each good state at depth l; the first such state in
-    // breadth-first order (= lexicographic order of its prefix) with the shortest cycle wins
-    let mut best: Option<(usize, Vec<usize>, usize)> = None; // (c, cycle states, s)
-    for &s in good.iter().filter(|&&v| dist[v] == l) {
-        let m0 = acc(&states[s]);
-        let mut seen: HashMap<Node, (usize, Option<Node>)> = HashMap::new();
-        let mut q = VecDeque::new();
-        seen.insert((s, m0), (0, None));
-        q.push_back((s, m0));
-        let mut found = None;
-        'bfs: while let Some((v, m)) = q.pop_front() {
-            let d = seen[&(v, m)].0;
-            for &w in &edges[v] {
-                let m2 = m | acc(&states[w]);
-                if w == s && m2 == full {
-                    found = Some((d + 1, (v, m)));
-                    break 'bfs;
-                }
-                if let std::collections::hash_map::Entry::Vacant(e) = seen.entry((w, m2)) {
-                    e.insert((d + 1, Some((v, m))));
-                    q.push_back((w, m2));
-                }
-            }
-        }
-        if let Some((c, last)) = found {
-            if best.as_ref().is_none_or(|b| c < b.0) {
-                let mut cyc = vec![];
-                let mut node = Some(last);
-                while let Some(nd) = node {
-                    cyc.push(nd.0);
-                    node = seen[&nd].1;
-                }
-                cyc.reverse();
-                best = Some((c, cyc, s));
-            }
-        }
+    let (c, last) = found?;
+    let mut cyc = vec![];
+    let mut node = Some(last);
+    while let Some(nd) = node {
+        cyc.push(nd.0);
+        node = seen[&nd].1;
     }
-    let (c, cyc, s) = best.expect("a good state without a cycle");
-    let mut prefix = vec![];
-    let mut v = s;
-    while v != usize::MAX {
-        prefix.push(v);
-        v = parent[v];
-    }
-    prefix.reverse();
-    prefix.pop(); // s starts the cycle
-    let all: Vec<usize> = prefix.into_iter().chain(cyc).collect();
-    let cells = (0..comp.len())
-        .map(|a| all.iter().map(|&v| states[v].1[a]).collect())
-        .collect();
-    Some(Lasso { l, c, cells })
+    cyc.reverse();
+    Some((c, cyc))
 }
 
 struct Instance {

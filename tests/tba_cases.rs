@@ -194,6 +194,12 @@ fn tacos_dual_until() {
 
 #[test]
 fn tacos_dual_until_with_bounds() {
+    dual_until_closed_bounds();
+    dual_until_open_bounds();
+}
+
+/// `a R[2,3] b` (the dual until with a closed interval) against tacos' cases.
+fn dual_until_closed_bounds() {
     let f = dual_until(cl(2, Some(3)));
     tacos(
         &f,
@@ -258,7 +264,10 @@ fn tacos_dual_until_with_bounds() {
         "b",
         true,
     );
+}
 
+/// `a R(2,3) b` (the dual until with an open interval) against tacos' cases.
+fn dual_until_open_bounds() {
     let f = dual_until(iv(q(2), false, Some(q(3)), false));
     tacos(
         &f,
