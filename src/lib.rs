@@ -11,6 +11,7 @@ pub mod progress;
 pub mod rational;
 pub mod render;
 pub mod span;
+pub mod suggest;
 
 pub mod ast;
 pub mod check;

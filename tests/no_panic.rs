@@ -223,7 +223,7 @@ fn deep_and_long_inputs() {
     let powers = format!("let a = 1{};", " ^ 1".repeat(3990));
     assert_sane("deep", "powers", &powers);
     let formula = format!("{}p", "F ".repeat(3990));
-    assert!(std::panic::catch_unwind(|| mitlc::syntax::parse_formula(&formula)).is_ok());
+    assert!(std::panic::catch_unwind(|| mitlc::check::parse_formula(&formula)).is_ok());
     let parens = format!("let a = {}1{};", "(".repeat(100_000), ")".repeat(100_000));
     assert_sane("deep", "parens", &parens);
     let many_lets: String = (0..5000)

@@ -8,7 +8,7 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(src) = std::str::from_utf8(data) {
         let out = mitlc::check::check(src);
         assert!(out.model.is_some() || mitlc::diag::has_errors(&out.diagnostics));
-        if let Ok(f) = mitlc::syntax::parse_formula(src) {
+        if let Ok(f) = mitlc::check::parse_formula(src) {
             let _ = f.to_string();
         }
     }

@@ -193,7 +193,7 @@ impl<'a> Checker<'a> {
             .map(|l| l.name.name.as_str())
             .chain(["rh", "pi"])
             .collect();
-        if let Some(s) = super::names::suggest(n, cands) {
+        if let Some(s) = crate::suggest::suggest(n, cands) {
             d = d.with_help(format!("did you mean `{s}`?"));
         } else {
             d = d.with_help("define it with `let NAME = VALUE;`");
@@ -425,7 +425,7 @@ pub fn unknown_function(name: &str, span: Span, constant: bool) -> Diagnostic {
     if name == "diag" {
         d = d
             .with_note("`diag(A, B)` is only the value of `Q`, `R` or `P` in a `controller` block");
-    } else if let Some(s) = super::names::suggest(name, all.iter().copied()) {
+    } else if let Some(s) = crate::suggest::suggest(name, all.iter().copied()) {
         d = d.with_help(format!("did you mean `{s}`?"));
     }
     d

@@ -583,7 +583,7 @@ impl<'a> Checker<'a> {
             .collect();
         if n == "y" {
             d = d.with_help("the position is `x`; its components are `x.x` and `x.y`");
-        } else if let Some(s) = super::names::suggest(n, cands) {
+        } else if let Some(s) = crate::suggest::suggest(n, cands) {
             d = d.with_help(format!("did you mean `{s}`?"));
         }
         self.err(d);

@@ -131,7 +131,7 @@ impl<'a> Checker<'a> {
                 "the task of `{name}` is a formula over the propositions of `{name}` only \
                  (docs/semantics.md §4): {qualified} {theirs}, which a task cannot refer to"
             ));
-            d = match super::names::suggest(p, own.iter().copied()) {
+            d = match crate::suggest::suggest(p, own.iter().copied()) {
                 Some(s) => d.with_help(format!("did you mean `{s}`?")),
                 None => d.with_help(format!(
                     "label the region in agent `{name}` too: `label {p} = REGION;`"
@@ -145,7 +145,7 @@ impl<'a> Checker<'a> {
             format!("unknown proposition `{p}` in the task of `{name}`"),
         )
         .at(span, "not labelled");
-        if let Some(s) = super::names::suggest(p, own.iter().copied()) {
+        if let Some(s) = crate::suggest::suggest(p, own.iter().copied()) {
             d = d.with_help(format!("did you mean `{s}`?"));
         } else {
             d = d.with_help(format!(

@@ -202,7 +202,7 @@ impl<'a> Checker<'a> {
                     let mut d = Diagnostic::error("E0104", format!("unknown key `{k}` in {what}"))
                         .at(e.key.span, "unknown key")
                         .with_note(format!("the keys of {what} are {}", allowed.join(", ")));
-                    if let Some(s) = super::names::suggest(k, allowed.iter().copied()) {
+                    if let Some(s) = crate::suggest::suggest(k, allowed.iter().copied()) {
                         d = d.with_help(format!("did you mean `{s}`?"));
                     }
                     self.err(d);
@@ -927,7 +927,7 @@ impl<'a> Checker<'a> {
                     .iter()
                     .copied()
                     .chain(["label", "task", "controller"]);
-                if let Some(s) = super::names::suggest(k, all) {
+                if let Some(s) = crate::suggest::suggest(k, all) {
                     d = d.with_help(format!("did you mean `{s}`?"));
                 }
                 self.err(d);

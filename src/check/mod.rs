@@ -10,7 +10,6 @@ mod finite;
 mod formula;
 mod items;
 mod limits;
-pub mod names;
 mod neighbours;
 mod regions;
 pub mod summary;
@@ -154,7 +153,17 @@ fn check_parsed_here(
     }
 }
 
-/// Resolves and checks a standalone formula (from [`crate::syntax::parse_formula`]).
+/// Parses a standalone MITL formula (as given to `mitlc tba --formula`) and checks it.
+/// Propositions are any identifiers; interval bounds are constant expressions (numbers, `pi`
+/// and arithmetic).
+pub fn parse_formula(src: &str) -> Result<Formula, Vec<Diagnostic>> {
+    with_stack(|| {
+        let f = crate::syntax::parse_formula_ast(src)?;
+        lower_standalone_here(&f)
+    })
+}
+
+/// Resolves and checks a standalone formula (from [`crate::syntax::parse_formula_ast`]).
 pub fn lower_standalone_formula(f: &ast::Formula) -> Result<Formula, Vec<Diagnostic>> {
     with_stack(|| lower_standalone_here(f))
 }

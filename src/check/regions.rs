@@ -97,7 +97,7 @@ impl<'a> Checker<'a> {
                     d = d.with_note(format!("`{}` is a constant, not a region", id.name));
                 } else if self.agent_index.contains_key(&id.name) {
                     d = d.with_note(format!("`{}` is an agent, not a region", id.name));
-                } else if let Some(s) = super::names::suggest(
+                } else if let Some(s) = crate::suggest::suggest(
                     &id.name,
                     self.region_items.iter().map(|r| r.name.name.as_str()),
                 ) {

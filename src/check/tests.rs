@@ -1,5 +1,6 @@
 use super::*;
 use crate::geometry::Hex;
+use crate::mitl::formula::FormulaKind;
 use crate::model::{DynKind, Ty};
 
 const BASE: &str = "workspace { bounds = [-10, 10] x [-10, 10]; hex_side = 1; }\n\
@@ -295,8 +296,117 @@ fn a_qualified_name_in_a_task_is_e0114() {
 
 #[test]
 fn a_standalone_formula_refuses_a_qualified_name() {
-    let d = crate::syntax::parse_formula("F a1.goal").expect_err("qualified");
+    let d = crate::check::parse_formula("F a1.goal").expect_err("qualified");
     assert_eq!(d.len(), 1);
     assert_eq!(d[0].code, "E0114");
-    assert!(crate::syntax::parse_formula("F a1_goal").is_ok());
+    assert!(crate::check::parse_formula("F a1_goal").is_ok());
+}
+
+// ---- standalone formulas (`parse_formula`) ----------------------------------------------
+
+/// A standalone formula as it prints, or its error codes.
+fn show_formula(src: &str) -> String {
+    match parse_formula(src) {
+        Ok(f) => f.to_string(),
+        Err(ds) => format!(
+            "error {}",
+            ds.iter().map(|d| d.code).collect::<Vec<_>>().join(",")
+        ),
+    }
+}
+
+#[test]
+fn precedence_and_associativity() {
+    assert_eq!(show_formula("F[0,5] p && q"), "(F[0, 5] p && q)");
+    assert_eq!(show_formula("p U q U r"), "(p U[0, inf) (q U[0, inf) r))");
+    assert_eq!(show_formula("a -> b -> c"), "(a -> (b -> c))");
+    assert_eq!(show_formula("a || b && c"), "(a || (b && c))");
+    assert_eq!(show_formula("a && b || c -> d"), "(((a && b) || c) -> d)");
+    assert_eq!(show_formula("!p U[1, 2] q"), "(!p U[1, 2] q)");
+    assert_eq!(show_formula("G F p"), "G[0, inf) F[0, inf) p");
+    assert_eq!(show_formula("X[0, 3) (p)"), "X[0, 3) p");
+    assert_eq!(show_formula("F (p || q)"), "F[0, inf) (p || q)");
+    assert_eq!(show_formula("true && !false"), "(true && !false)");
+}
+
+#[test]
+fn unicode_and_word_operators_mean_the_same() {
+    assert_eq!(
+        show_formula("◇[0, 5] p ∧ ¬q"),
+        show_formula("F[0, 5] p && !q")
+    );
+    assert_eq!(
+        show_formula("□ (p → ○ q) ∨ r"),
+        show_formula("G (p -> X q) || r")
+    );
+    assert_eq!(
+        show_formula("eventually[0, 5] p until[1, ∞) q"),
+        show_formula("F[0, 5] p U[1, inf) q")
+    );
+    assert_eq!(show_formula("always next p"), show_formula("G X p"));
+}
+
+#[test]
+fn single_character_and_or_are_aliases() {
+    assert_eq!(
+        show_formula("F[0, 5] p & !q"),
+        show_formula("F[0, 5] p && !q")
+    );
+    assert_eq!(show_formula("a | b & c"), "(a || (b && c))");
+    assert_eq!(
+        show_formula("a & b | c -> d"),
+        show_formula("a && b || c -> d")
+    );
+    // Mixed spellings in one formula, and `|` next to a parenthesis.
+    assert_eq!(
+        show_formula("(a|b)&&(c||d)"),
+        show_formula("(a || b) && (c || d)")
+    );
+    // A missing operand is the same error as with the two-character spelling.
+    assert_eq!(show_formula("a &"), show_formula("a &&"));
+    assert!(show_formula("a &").starts_with("error"));
+    assert_eq!(show_formula("| a"), show_formula("|| a"));
+    assert!(show_formula("| a").starts_with("error"));
+}
+
+#[test]
+fn intervals_are_exact_and_keep_their_brackets() {
+    let f = parse_formula("F(0, 7.5] p").expect("parses");
+    let FormulaKind::Eventually(i, _) = &f.kind else {
+        panic!("{f:?}")
+    };
+    assert!(!i.lo_closed && i.hi_closed);
+    assert_eq!(i.hi, crate::rational::ratio(15, 2));
+    assert_eq!(show_formula("F[2 * 3, 10 / 4 * 4] p"), "F[6, 10] p");
+    assert_eq!(show_formula("F[1/3, 1] p"), "F[1/3, 1] p");
+}
+
+#[test]
+fn formula_errors_have_codes_and_spans() {
+    assert_eq!(show_formula("F[0,] p"), "error E0001");
+    assert_eq!(show_formula("F[5, 3] p"), "error E0320");
+    assert_eq!(show_formula("F[0, rh] p"), "error E0101");
+    assert_eq!(show_formula("F[0, pi] p"), "error E0305");
+    assert_eq!(show_formula("F[2, 2] p"), "error E0321");
+    assert_eq!(show_formula("G[0, inf] p"), "error E0323");
+    assert_eq!(
+        show_formula("F[0, 5] p && F[1, 0] q && G[-1, 2] r"),
+        "error E0320,E0322"
+    );
+    let e = parse_formula("p && ").expect_err("incomplete");
+    assert_eq!(e[0].code, "E0005");
+    assert!(e[0].message.contains("a formula"), "{}", e[0].message);
+}
+
+#[test]
+fn spans_point_into_the_text() {
+    let src = "p U[0, 5] (q && r)";
+    let f = parse_formula(src).expect("parses");
+    assert_eq!(f.span, Span::new(0, src.len()));
+    let FormulaKind::Until(i, a, b) = &f.kind else {
+        panic!()
+    };
+    assert_eq!(&src[a.span.start..a.span.end], "p");
+    assert_eq!(&src[b.span.start..b.span.end], "(q && r)");
+    assert_eq!(&src[i.span.start..i.span.end], "[0, 5]");
 }

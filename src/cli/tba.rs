@@ -147,7 +147,7 @@ pub fn run(args: &Args) -> i32 {
                     }
                 },
             };
-            let formula = match mitlc::syntax::parse_formula(text) {
+            let formula = match mitlc::check::parse_formula(text) {
                 Ok(f) => f,
                 Err(d) => {
                     if json {

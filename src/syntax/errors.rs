@@ -421,7 +421,7 @@ fn unknown_item(at: &At, expected: &BTreeSet<Expect>) -> Option<Diagnostic> {
         "region",
         "agent",
     ];
-    if let Some(s) = crate::check::names::suggest(w, items.iter().copied()) {
+    if let Some(s) = crate::suggest::suggest(w, items.iter().copied()) {
         d = d.with_help(format!("did you mean `{s}`?"));
     }
     Some(d)

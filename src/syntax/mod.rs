@@ -13,7 +13,6 @@ mod tree;
 
 use crate::ast;
 use crate::diag::Diagnostic;
-use crate::mitl::formula::Formula;
 use pest::Parser;
 
 #[derive(pest_derive::Parser)]
@@ -152,16 +151,8 @@ fn recover_block(
     }
 }
 
-/// Parses a standalone MITL formula (as given to `mitlc tba --formula`). Propositions are any
-/// identifiers; interval bounds are constant expressions (numbers, `pi` and arithmetic).
-pub fn parse_formula(src: &str) -> Result<Formula, Vec<Diagnostic>> {
-    crate::check::with_stack(|| {
-        let f = parse_formula_ast(src)?;
-        crate::check::lower_standalone_here(&f)
-    })
-}
-
-/// Parses a standalone MITL formula to its syntax tree.
+/// Parses a standalone MITL formula to its syntax tree (the checker's `parse_formula` also
+/// resolves and checks it).
 pub fn parse_formula_ast(src: &str) -> Result<ast::Formula, Vec<Diagnostic>> {
     lex::prescan(src).map_err(|d| vec![d])?;
     match MitlsysParser::parse(Rule::formula_only, src) {

@@ -1,4 +1,4 @@
-//! Name suggestions ("did you mean ...?").
+//! Name suggestions ("did you mean ...?"), for the checker's and the parser's diagnostics.
 
 /// Levenshtein distance (on chars).
 pub fn distance(a: &str, b: &str) -> usize {
