@@ -5,6 +5,7 @@
 //! (`src/main.rs`, `src/cli/`) reads files and prints.
 
 pub mod diag;
+pub mod fx;
 pub mod geometry;
 pub mod model;
 pub mod progress;

@@ -9,8 +9,8 @@
 //!
 //! The core does no I/O: progress is reported through a callback (the CLI draws the bar).
 
+use crate::fx::{self, FxHashMap};
 use crate::geometry::{Dir, Grid, Hex};
-use crate::search::fx::{self, FxHashMap};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::any::Any;

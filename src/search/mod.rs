@@ -15,7 +15,7 @@
 mod decomposed;
 mod diagnose;
 mod engine;
-pub mod fx;
+pub use crate::fx;
 mod graph;
 mod recheck;
 pub mod tba;
