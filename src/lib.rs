@@ -5,12 +5,14 @@
 //! (`src/main.rs`, `src/cli/`) reads files and prints.
 
 pub mod diag;
+pub mod fx;
 pub mod geometry;
 pub mod model;
 pub mod progress;
 pub mod rational;
 pub mod render;
 pub mod span;
+pub mod suggest;
 
 pub mod ast;
 pub mod check;

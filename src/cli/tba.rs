@@ -221,7 +221,7 @@ fn formula_job(args: &Args, text: &str, start: Instant) -> Result<Jobs, i32> {
             }
         },
     };
-    let formula = match mitlc::syntax::parse_formula(text) {
+    let formula = match mitlc::check::parse_formula(text) {
         Ok(f) => f,
         Err(d) => {
             if json {
