@@ -3,7 +3,7 @@
 
 use super::conjuncts::{self, tasks_of};
 use super::dynamics;
-use super::{Explainer, Level};
+use super::explainer::{Explainer, Level};
 use crate::abstraction::{TransitionKey, TransitionOracle};
 use crate::diag::Diagnostic;
 use crate::mitl::formula::Formula;

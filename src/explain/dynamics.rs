@@ -9,7 +9,7 @@
 //! gives the search a candidate run.
 
 use super::conjuncts::{tasks_of, Stopped};
-use super::Explainer;
+use super::explainer::Explainer;
 use crate::abstraction::{TransitionKey, TransitionResult, Verdict};
 use crate::diag::Diagnostic;
 use crate::mitl::formula::Formula;

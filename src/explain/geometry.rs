@@ -274,9 +274,9 @@ pub fn explain(model: &Model, agent: usize, f: &Formula, d: Diagnostic) -> Diagn
     explain_with_spot(model, agent, f, d).0
 }
 
-/// [`explain`], with what the diagnostic is about, for the picture ([`super::Focus`]): the
-/// cells of the conjunct that fails and the cells the agent can occupy at the step that
-/// matters.
+/// [`explain`], with what the diagnostic is about, for the picture (the explanation's
+/// `Focus`): the cells of the conjunct that fails and the cells the agent can occupy at the
+/// step that matters.
 pub fn explain_with_spot(
     model: &Model,
     agent: usize,
