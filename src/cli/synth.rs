@@ -2,12 +2,13 @@
 //! (stdout) or why there is none (stderr). Exit 0 with a validated plan, 1 when there is no
 //! plan (invalid spec, no accepting run, a limit reached), 2 on usage, I/O or internal errors,
 //! 130 on Ctrl-C. `--format json` prints one envelope (docs/json.md) with every diagnostic,
-//! the check's warnings included, and the plan as its `result`.
+//! the check's warnings included, and the plan as its `result` (without a plan, what the
+//! explanation is about).
 
 use super::common;
 use mitlc::check;
 use mitlc::diag::{self, Diagnostic};
-use mitlc::emit::PlanReport;
+use mitlc::emit::NoPlanReport;
 use mitlc::render;
 use mitlc::synth::{self, SynthOptions, SynthOutcome};
 use std::io::IsTerminal;
@@ -24,7 +25,8 @@ pub struct Args {
     /// The spec (`.mitlsys`); `-` reads standard input.
     pub file: PathBuf,
     /// Output format: text tables, or one JSON envelope (docs/json.md) whose `result` is the
-    /// whole plan (schema in docs/plan-json.md).
+    /// whole plan, or without a plan what the explanation is about (schemas in
+    /// docs/plan-json.md).
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
     /// Also write a picture of the plan to this file (workspace, labelled cells, trajectories,
@@ -70,8 +72,19 @@ struct Out<'a> {
 impl Out<'_> {
     /// Ends the run without a plan: the diagnostics rendered on stderr, or the envelope.
     fn fail(&self, status: &str, diags: &[Diagnostic], code: i32) -> i32 {
+        self.fail_with(status, diags, code, None)
+    }
+
+    /// [`Out::fail`], with `result` as the envelope's result (status `no_plan`).
+    fn fail_with(
+        &self,
+        status: &str,
+        diags: &[Diagnostic],
+        code: i32,
+        result: Option<&NoPlanReport>,
+    ) -> i32 {
         match self.args.format {
-            Format::Json => self.envelope(status, diags, code, None),
+            Format::Json => self.envelope(status, diags, code, result),
             Format::Text => {
                 if !diags.is_empty() {
                     eprint!(
@@ -84,12 +97,12 @@ impl Out<'_> {
         }
     }
 
-    fn envelope(
+    fn envelope<R: serde::Serialize>(
         &self,
         status: &str,
         diags: &[Diagnostic],
         code: i32,
-        r: Option<&PlanReport>,
+        r: Option<R>,
     ) -> i32 {
         common::print_file_envelope("synth", &self.name, status, code, diags, r)
     }
@@ -345,5 +358,10 @@ fn no_plan(
     };
     let mut all = diags.to_vec();
     all.extend(found.into_iter().map(|d| cite_flags(d, args)));
-    out.fail(status, &all, code)
+    // The envelope's result without a plan: what the explanation is about (docs/plan-json.md).
+    let report = (status == "no_plan").then(|| NoPlanReport {
+        schema: mitlc::emit::NO_PLAN_SCHEMA,
+        focus: focus.report(model),
+    });
+    out.fail_with(status, &all, code, report.as_ref())
 }

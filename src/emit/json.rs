@@ -1,6 +1,7 @@
 //! The plan as JSON: [`PlanReport`] (schema `mitlc-plan/1`, documented in `docs/plan-json.md`).
 //! The search fills the plan; validation results, per-sample inputs and trajectories are
-//! optional fields that later stages fill in.
+//! optional fields that later stages fill in. Without a plan, [`NoPlanReport`] (schema
+//! `mitlc-no-plan/1`, same document): what the explanation is about.
 
 use crate::abstraction::TransitionKey;
 use crate::model::Model;
@@ -9,6 +10,7 @@ use crate::search::{ComponentPlan, Plan, SearchStats};
 use serde::Serialize;
 
 pub const PLAN_SCHEMA: &str = "mitlc-plan/1";
+pub const NO_PLAN_SCHEMA: &str = "mitlc-no-plan/1";
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlanReport {
@@ -155,4 +157,63 @@ impl PlanReport {
         s.push('\n');
         s
     }
+}
+
+/// The result of `mitlc synth --format json` when there is no plan (status `no_plan`): what
+/// the explanation is about, the data `--svg` draws (built from `explain::Focus`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NoPlanReport {
+    pub schema: &'static str,
+    pub focus: FocusReport,
+}
+
+/// `explain::Focus` with names for the agents and `[q, r]` for the cells.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct FocusReport {
+    /// The agents without a run (the component the explanation is about), by name.
+    pub agents: Vec<String>,
+    /// E0605: the failing conjunct and the cells where its state formula holds.
+    pub conjunct: Option<ConjunctReport>,
+    /// E0605: the step that decides, its time, and the cells the agent can occupy then.
+    pub reachable: Option<ReachableReport>,
+    /// E0608: the blocked transitions found needed, in the order of their keys.
+    pub blocked: Vec<NeededTransition>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ConjunctReport {
+    /// The conjunct as written (`F[0, 6] goal`).
+    pub text: String,
+    /// Axial coordinates `[q, r]`.
+    pub cells: Vec<[i32; 2]>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReachableReport {
+    pub step: usize,
+    /// The step's time, exact (`"6"`, `"7/2"`).
+    pub time: String,
+    /// Axial coordinates `[q, r]`.
+    pub cells: Vec<[i32; 2]>,
+}
+
+/// A blocked transition in its context.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NeededTransition {
+    /// The agent that moves, by name.
+    pub agent: String,
+    /// The source cell `[q, r]`.
+    pub cell: [i32; 2],
+    /// `"N"` … `"NW"`.
+    pub dir: &'static str,
+    /// The cells of the agent's neighbours, in their declaration order.
+    pub context: Vec<NeighbourCell>,
+    /// The first step, from the start positions (not the cell centres).
+    pub initial: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NeighbourCell {
+    pub agent: String,
+    pub cell: [i32; 2],
 }

@@ -9,8 +9,9 @@ mod svg_no_plan;
 mod text;
 
 pub use json::{
-    AgentReport, BlockedTransition, CheckReport, PlanReport, SampleInput, StepReport,
-    TrajectoryPoint, ValidationReport, PLAN_SCHEMA,
+    AgentReport, BlockedTransition, CheckReport, ConjunctReport, FocusReport, NeededTransition,
+    NeighbourCell, NoPlanReport, PlanReport, ReachableReport, SampleInput, StepReport,
+    TrajectoryPoint, ValidationReport, NO_PLAN_SCHEMA, PLAN_SCHEMA,
 };
 pub use svg::{svg, svg_timed};
 pub use svg_no_plan::{svg_no_plan, NoPlanView};

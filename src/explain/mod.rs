@@ -69,6 +69,56 @@ impl Focus {
                 .collect(),
         }
     }
+
+    /// The JSON form (`mitlc synth --format json` without a plan, docs/plan-json.md): agents by
+    /// name, cells as `[q, r]`, in the order the explanation found them (the blocked
+    /// transitions sorted by key).
+    pub fn report(&self, model: &Model) -> crate::emit::FocusReport {
+        use crate::emit::ReachableReport;
+        use crate::emit::{ConjunctReport, FocusReport, NeededTransition, NeighbourCell};
+        let name = |g: usize| {
+            model
+                .agents
+                .get(g)
+                .map(|a| a.name.clone())
+                .unwrap_or_else(|| "?".into())
+        };
+        let qr = |h: &crate::geometry::Hex| [h.q, h.r];
+        let needed = |k: &TransitionKey| {
+            let nbrs = model
+                .agents
+                .get(k.agent)
+                .map(|a| a.neighbours.as_slice())
+                .unwrap_or_default();
+            NeededTransition {
+                agent: name(k.agent),
+                cell: qr(&k.cell),
+                dir: k.dir.name(),
+                context: nbrs
+                    .iter()
+                    .zip(&k.context)
+                    .map(|(&j, c)| NeighbourCell {
+                        agent: name(j),
+                        cell: qr(c),
+                    })
+                    .collect(),
+                initial: k.initial,
+            }
+        };
+        FocusReport {
+            agents: self.agents.iter().map(|&g| name(g)).collect(),
+            conjunct: self.geometry.as_ref().map(|s| ConjunctReport {
+                text: s.conjunct.clone(),
+                cells: s.cells.iter().map(qr).collect(),
+            }),
+            reachable: self.geometry.as_ref().map(|s| ReachableReport {
+                step: s.step,
+                time: s.time.clone(),
+                cells: s.reachable.iter().map(qr).collect(),
+            }),
+            blocked: self.blocked.iter().map(needed).collect(),
+        }
+    }
 }
 
 /// An explanation: its diagnostics, and what they are about.
