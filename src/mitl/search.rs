@@ -13,8 +13,9 @@ use super::tba::{Budget, Tba, TbaState, DEADLINE_STRIDE};
 use super::word::LassoWord;
 use super::Letter;
 use crate::rational::{self, Q};
+use hashbrown::HashTable;
 use std::collections::{BTreeSet, HashMap, VecDeque};
-use std::hash::Hash;
+use std::hash::{Hash, Hasher};
 
 /// Why an emptiness check stopped before deciding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,15 +42,23 @@ impl Stopped {
 /// took a tenth of a second or more, during which the deadline is not looked at.
 const SHARDS: usize = 64;
 
-/// The shard of `n` (by a cheap hash of its own, independent of the tables' hasher).
-fn shard<N: Hash>(n: &N) -> usize {
+/// The hash of a node (FxHash). Its top 6 bits pick the shard; the shard's table takes it
+/// rotated by 26 bits, so that the bits it indexes buckets with and its 7-bit tags come from
+/// the well-mixed upper half, not from the shard's bits.
+fn node_hash<N: Hash>(n: &N) -> u64 {
     let mut h = super::tba::Fx::default();
     n.hash(&mut h);
-    (std::hash::Hasher::finish(&h) >> 58) as usize % SHARDS
+    h.finish()
+}
+
+fn table_hash(h: u64) -> u64 {
+    h.rotate_left(26)
 }
 
 struct Graph<N, L> {
-    ids: Vec<HashMap<N, u32>>,
+    /// The node index, sharded: node ids, hashed and compared through `nodes` (every node is
+    /// stored once).
+    ids: Vec<HashTable<u32>>,
     nodes: Vec<N>,
     adj: Vec<Vec<(u32, L)>>,
     /// Initial nodes with the label of the edge that reaches them.
@@ -68,7 +77,7 @@ impl<N: Clone + Eq + Hash + Send + 'static, L: Clone + Send + 'static> Graph<N, 
         node_bytes: u64,
     ) -> Result<Self, Stopped> {
         let mut g = Graph {
-            ids: (0..SHARDS).map(|_| HashMap::new()).collect(),
+            ids: (0..SHARDS).map(|_| HashTable::new()).collect(),
             nodes: Vec::new(),
             adj: Vec::new(),
             init: Vec::new(),
@@ -115,12 +124,16 @@ impl<N: Clone + Eq + Hash + Send + 'static, L: Clone + Send + 'static> Graph<N, 
     }
 
     fn intern(&mut self, n: N) -> (u32, bool) {
-        let ids = &mut self.ids[shard(&n)];
-        if let Some(&id) = ids.get(&n) {
+        let h = node_hash(&n);
+        let nodes = &self.nodes;
+        let ids = &mut self.ids[(h >> 58) as usize % SHARDS];
+        if let Some(&id) = ids.find(table_hash(h), |&id| nodes[id as usize] == n) {
             return (id, false);
         }
-        let id = self.nodes.len() as u32;
-        ids.insert(n.clone(), id);
+        let id = nodes.len() as u32;
+        ids.insert_unique(table_hash(h), id, |&i| {
+            table_hash(node_hash(&nodes[i as usize]))
+        });
         self.nodes.push(n);
         self.adj.push(Vec::new());
         (id, true)
@@ -381,12 +394,13 @@ pub fn witness_within(
     witness_impl(tba, max_states, Some((t, exact)), budget)
 }
 
-/// Estimated bytes of one node of the emptiness graph: the state twice (the node list and the
-/// hash table's key) with its clock values, its adjacency list (a few edges), the allocator's
-/// share of each allocation and the hash table's share with its growth (measured: about 210
-/// bytes per node with 2 clocks).
+/// Estimated bytes of one node of the emptiness graph: the state (in the node list) with its
+/// clock values, its adjacency list (a few edges), the allocator's share of each allocation
+/// and the index's share with its growth (a node id and a tag per bucket). Measured: peak RSS
+/// over states explored 144 bytes per state with 2 clocks (1.14 GB for 7.9·10⁶ states; 219
+/// when the index held a second copy of every state); the estimate keeps a quarter above it.
 pub fn node_bytes(tba: &Tba) -> u64 {
-    8 * tba.clocks.len() as u64 + 260
+    8 * tba.clocks.len() as u64 + 180
 }
 
 /// Like [`witness_limited`], over the words whose consecutive time stamps are exactly `step`
