@@ -162,6 +162,17 @@ impl Budget {
     }
 }
 
+/// One branch's copy of what the branches share: the last branch takes it, the others clone
+/// it (`None` once taken).
+#[inline]
+fn branch_copy<T: Clone>(own: &mut Option<T>, last: bool) -> Option<T> {
+    if last {
+        own.take()
+    } else {
+        own.clone()
+    }
+}
+
 /// Releases `x` on a thread of its own, so that a construction or a search stopped at its
 /// deadline reports at once: releasing millions of small allocations takes a good fraction of
 /// a second (about 0.5 s after a 2 s emptiness check on a loaded 2-core machine), and a
@@ -520,13 +531,8 @@ impl Expander<'_> {
         // The last choice takes the partial and the stack, the others copies.
         let mut own = Some((p, stack));
         for (k, (guard, reqs, first)) in choices.into_iter().enumerate() {
-            let (mut q, mut st) = match (k == last, own.as_ref()) {
-                (true, _) => match own.take() {
-                    Some(x) => x,
-                    None => break,
-                },
-                (false, Some((p0, s0))) => (p0.clone(), s0.clone()),
-                (false, None) => break,
+            let Some((mut q, mut st)) = branch_copy(&mut own, k == last) else {
+                break;
             };
             if !guard
                 .iter()
@@ -646,13 +652,8 @@ impl Expander<'_> {
         let mut own = Some((p, stack));
         for (k, (lo, hi, reqs, carry)) in branches.into_iter().enumerate() {
             // The last branch takes the partial and the stack, the others copies.
-            let (mut q, mut st) = match (k == last, own.as_ref()) {
-                (true, _) => match own.take() {
-                    Some(x) => x,
-                    None => break,
-                },
-                (false, Some((p0, s0))) => (p0.clone(), s0.clone()),
-                (false, None) => break,
+            let Some((mut q, mut st)) = branch_copy(&mut own, k == last) else {
+                break;
             };
             if !q.constrain(age, lo, hi) {
                 continue;

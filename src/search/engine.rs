@@ -757,13 +757,7 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
                 &mut self.budget,
             );
             Self::each_successor(per, &mut it.buf, |s| {
-                let (id, new) = table_r.insert(s);
-                if new {
-                    budget.tick()?;
-                    budget.joint += 1;
-                    parent_r.push(pid);
-                    next_r.push(id);
-                }
+                record(table_r, parent_r, next_r, budget, s, pid)?;
                 Ok(false)
             })?;
         }
@@ -984,13 +978,7 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
                 let mut key = st.to_vec();
                 key.push(mask2 as u32);
                 key.push((mask2 >> 32) as u32);
-                let (id, new) = table_r.insert(&key);
-                if new {
-                    budget.tick()?;
-                    budget.joint += 1;
-                    parent_r.push(pid);
-                    next_r.push(id);
-                }
+                record(table_r, parent_r, next_r, budget, &key, pid)?;
                 Ok(false)
             })?;
             if done {
@@ -1005,6 +993,27 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
 /// The layers of one iteration of an iterative-deepening search ([`Engine::component`],
 /// [`Engine::cycle_search`]): the nodes reached, each one's parent, the next layer, the
 /// smallest bound that pruned something, the node that closed a cycle, and a scratch buffer.
+/// Records `key`, reached from the node `pid`, in an iteration's layers: when it is new, it
+/// counts against the budget as an explored joint state and joins the next layer.
+#[inline]
+fn record(
+    table: &mut StateTable,
+    parent: &mut Vec<u32>,
+    next: &mut Vec<u32>,
+    budget: &mut Budget,
+    key: &[u32],
+    pid: u32,
+) -> Result<(), Stop> {
+    let (id, new) = table.insert(key);
+    if new {
+        budget.tick()?;
+        budget.joint += 1;
+        parent.push(pid);
+        next.push(id);
+    }
+    Ok(())
+}
+
 struct Layers {
     table: StateTable,
     parent: Vec<u32>,
