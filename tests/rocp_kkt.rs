@@ -6,7 +6,7 @@
 
 mod rocp_common;
 use mitlc::geometry::Dir;
-use mitlc::rocp::discretize::{mat_vec, rk4_step, Lin, M2};
+use mitlc::rocp::discretize::{rk4_step, Lin};
 use mitlc::rocp::scp::cost_of;
 use mitlc::rocp::socp::{active_links, assemble, kkt_residual, Layout, Socp, SocpResult};
 use mitlc::rocp::{build, Problem, Tightening};
@@ -14,24 +14,8 @@ use rocp_common::*;
 
 /// The linearization of the paper's dynamics along `(xs, us)`.
 fn linearize(p: &Problem, f: &Paper, xs: &[[f64; 2]], us: &[[f64; 2]]) -> Vec<Lin> {
-    let off = |xe: [f64; 2], a: &M2, b: &M2, x: [f64; 2], u: [f64; 2]| {
-        let (ax, bu) = (mat_vec(a, x), mat_vec(b, u));
-        [xe[0] - ax[0] - bu[0], xe[1] - ax[1] - bu[1]]
-    };
     (0..us.len())
-        .map(|k| {
-            let s = rk4_step(f, &p.nbr_pos, xs[k], us[k], p.h, 4);
-            Lin {
-                a: s.a,
-                b: s.b,
-                c: off(s.x, &s.a, &s.b, xs[k], us[k]),
-                inner: s
-                    .inner
-                    .iter()
-                    .map(|i| (i.a, i.b, off(i.x, &i.a, &i.b, xs[k], us[k])))
-                    .collect(),
-            }
-        })
+        .map(|k| Lin::of(&rk4_step(f, &p.nbr_pos, xs[k], us[k], p.h, 4), xs[k], us[k]))
         .collect()
 }
 

@@ -36,6 +36,28 @@ pub struct Lin {
     pub inner: Vec<(M2, M2, [f64; 2])>,
 }
 
+impl Lin {
+    /// The affine model of the step `s` at its linearization point `(x, u)`.
+    pub fn of(s: &Step, x: [f64; 2], u: [f64; 2]) -> Lin {
+        Lin {
+            a: s.a,
+            b: s.b,
+            c: offset(s.x, &s.a, &s.b, x, u),
+            inner: s
+                .inner
+                .iter()
+                .map(|i| (i.a, i.b, offset(i.x, &i.a, &i.b, x, u)))
+                .collect(),
+        }
+    }
+}
+
+/// The offset `c` that makes `a x + b u + c` equal `xe` at `(x, u)`.
+pub fn offset(xe: [f64; 2], a: &M2, b: &M2, x: [f64; 2], u: [f64; 2]) -> [f64; 2] {
+    let (ax, bu) = (mat_vec(a, x), mat_vec(b, u));
+    [xe[0] - ax[0] - bu[0], xe[1] - ax[1] - bu[1]]
+}
+
 /// A state inside a sampling period with its sensitivities to the period's initial state and
 /// input.
 #[derive(Clone, Copy, Debug, PartialEq)]

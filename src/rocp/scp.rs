@@ -1,7 +1,7 @@
 //! Sequential convex programming for the ROCP (docs/semantics.md §6), its outcome, and the
 //! identification of the binding constraint when it is infeasible.
 
-use super::discretize::{mat_vec, rk4_step, AffineMap, Discretization, Lin, Step, INNER, M2};
+use super::discretize::{offset, rk4_step, AffineMap, Discretization, Lin, Step, INNER, M2};
 use super::hessian::{lagrangian_hessian, Weights};
 use super::problem::Problem;
 use super::socp::{
@@ -215,32 +215,13 @@ impl<'a> Discrete<'a> {
         let mut defect = 0.0;
         for k in 0..us.len() {
             let s = self.step(xs[k], us[k]);
-            lins.push(lin_of(&s, xs[k], us[k]));
+            lins.push(Lin::of(&s, xs[k], us[k]));
             defect += (xs[k + 1][0] - s.x[0]).abs() + (xs[k + 1][1] - s.x[1]).abs();
             if p.midpoints {
                 defect += inner_violation(p, k, &s);
             }
         }
         (lins, defect)
-    }
-}
-
-/// The affine model of a step at its linearization point `(x, u)`.
-fn lin_of(s: &Step, x: [f64; 2], u: [f64; 2]) -> Lin {
-    let off = |xe: [f64; 2], a: &M2, b: &M2| {
-        let ax = mat_vec(a, x);
-        let bu = mat_vec(b, u);
-        [xe[0] - ax[0] - bu[0], xe[1] - ax[1] - bu[1]]
-    };
-    Lin {
-        a: s.a,
-        b: s.b,
-        c: off(s.x, &s.a, &s.b),
-        inner: s
-            .inner
-            .iter()
-            .map(|i| (i.a, i.b, off(i.x, &i.a, &i.b)))
-            .collect(),
     }
 }
 
@@ -574,11 +555,7 @@ fn corrected(model: &Discrete, lins: &[Lin], c: &Candidate) -> Vec<Lin> {
         .enumerate()
         .map(|(k, l)| {
             let s = model.step(c.xs[k], c.us[k]);
-            let off = |xe: [f64; 2], a: &M2, b: &M2| {
-                let ax = mat_vec(a, c.xs[k]);
-                let bu = mat_vec(b, c.us[k]);
-                [xe[0] - ax[0] - bu[0], xe[1] - ax[1] - bu[1]]
-            };
+            let off = |xe: [f64; 2], a: &M2, b: &M2| offset(xe, a, b, c.xs[k], c.us[k]);
             Lin {
                 a: l.a,
                 b: l.b,
@@ -742,7 +719,6 @@ enum Flow {
 /// The state of one SCP run: the current iterate, its linearization and merit, the trust
 /// region and the slack weight.
 struct Scp<'a> {
-    p: &'a Problem,
     model: &'a Discrete<'a>,
     lay: &'a Layout,
     tol_slack: f64,
@@ -797,7 +773,6 @@ impl<'a> Scp<'a> {
         };
         let merit = cost_of(p, &xs, &us) + lambda * (defect + viol);
         Scp {
-            p,
             model,
             lay,
             tol_slack: 1e-6 * sc,
@@ -824,7 +799,7 @@ impl<'a> Scp<'a> {
     /// One iteration: the subproblem at the current trust region (with one second-order
     /// correction of a poor step), then the step's acceptance or the trust region's update.
     fn iterate(&mut self, socp: &mut Socp) -> Flow {
-        let (p, model, lay) = (self.p, self.model, self.lay);
+        let (p, model, lay) = (self.model.p, self.model, self.lay);
         self.iterations += 1;
         if let Some(m) = self.pending_hessian.take() {
             socp.set_hessian(sqp_hessian(model, lay, &self.lins, &self.xs, &self.us, &m));
@@ -913,7 +888,7 @@ impl<'a> Scp<'a> {
     /// the subproblem's multipliers: the SCP has converged there, and the subproblem that
     /// would only confirm it is not solved.
     fn is_kkt(&self, cand: &Candidate, delta: (f64, f64)) -> bool {
-        let p = self.p;
+        let p = self.model.p;
         cand.slack <= self.tol_slack
             && cand.defect <= self.tol_defect
             && cand.viol <= self.tol_defect
@@ -927,7 +902,7 @@ impl<'a> Scp<'a> {
     /// Takes the candidate as the new iterate; returns the run's verdict when it ends here
     /// (converged, a real-time iterate, or infeasible by slack), else updates λ and τ.
     fn accept(&mut self, socp: &mut Socp, cand: Candidate, t: &Trial) -> Option<Core> {
-        let (p, tol_slack, tol_defect) = (self.p, self.tol_slack, self.tol_defect);
+        let (p, tol_slack, tol_defect) = (self.model.p, self.tol_slack, self.tol_defect);
         let same = lin_close(&self.lins, &cand.lins);
         let tr_inactive = t.step < 0.999 * t.delta.0 && t.xstep < 0.999 * t.delta.1;
         let restoring = self.viol > tol_defect;
@@ -1022,7 +997,8 @@ impl<'a> Scp<'a> {
             self.lambda = self.lambda_max;
         }
         socp.set_lambda(self.lambda);
-        self.merit = cost_of(self.p, &self.xs, &self.us) + self.lambda * (self.defect + self.viol);
+        self.merit =
+            cost_of(self.model.p, &self.xs, &self.us) + self.lambda * (self.defect + self.viol);
         self.stalled.clear();
     }
 
@@ -1031,7 +1007,7 @@ impl<'a> Scp<'a> {
     /// of the cost, its steps limited by the linearization error, with every constraint met);
     /// else the stall is examined ([`stall`]).
     fn out_of_budget(&self, socp: &mut Socp, collapsed: bool) -> Core {
-        let p = self.p;
+        let p = self.model.p;
         if let Some(sol) =
             feasible_iterate(p, self.model, &self.us, self.iterations, self.tol_defect)
         {
