@@ -12,14 +12,14 @@
 //!   prediction is feasible), as the closed-loop controller solves it.
 //!
 //! Run: `cargo bench --bench rocp` (release; `ROCP_BENCH_REPS`, `ROCP_BENCH_N` for
-//! profiling). Prints p10, median, p95 of the solve time and the mean number of SCP iterations
+//! profiling, `ROCP_BENCH_METHOD=clarabel` for clarabel alone). Prints p10, median, p95 of the solve time and the mean number of SCP iterations
 //! (SOCPs solved) per instance.
 
 #[path = "common/rocp_instances.rs"]
 mod instances;
 
 use instances::{instances, HORIZONS};
-use mitlc::rocp::{solve, solve_warm, Outcome, Warm};
+use mitlc::rocp::{solve, solve_warm, Outcome, SocpMethod, Warm};
 use std::time::Instant;
 
 /// Repetitions per instance; `ROCP_BENCH_REPS` overrides (e.g. 1 under a profiler).
@@ -36,6 +36,15 @@ fn horizon_selected(n: usize) -> bool {
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
         .is_none_or(|m| m == n)
+}
+
+/// `ROCP_BENCH_METHOD=clarabel` solves every subproblem with clarabel alone (the default:
+/// the structured interior-point method, clarabel where it does not solve one).
+fn method() -> SocpMethod {
+    match std::env::var("ROCP_BENCH_METHOD").as_deref() {
+        Ok("clarabel") => SocpMethod::Clarabel,
+        _ => SocpMethod::Structured,
+    }
 }
 
 fn iterations(o: &Outcome) -> u32 {
@@ -60,7 +69,10 @@ fn main() {
         if !horizon_selected(n) {
             continue;
         }
-        let inst = instances(h);
+        let mut inst = instances(h);
+        for i in &mut inst {
+            i.problem.solver.method = method();
+        }
         let (mut cold, mut warm, mut rti) = (Vec::new(), Vec::new(), Vec::new());
         let (mut it_cold, mut it_warm, mut n_warm, mut it_rti) = (0u64, 0u64, 0u64, 0u64);
         let (mut feas, mut inf, mut fail) = (0, 0, 0);

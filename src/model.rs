@@ -121,10 +121,10 @@ pub struct Controller {
 
 #[derive(Clone, Debug)]
 pub struct SolverSettings {
-    /// clarabel feasibility and gap tolerances.
+    /// Feasibility and gap tolerances of each SOCP (the structured method's and clarabel's).
     pub tol_feas: Setting<f64>,
     pub tol_gap: Setting<f64>,
-    /// clarabel interior-point iterations per SOCP.
+    /// Interior-point iterations per SOCP (the structured method stops at 50; then clarabel).
     pub max_iter: Setting<u32>,
     /// SCP outer iterations.
     pub scp_max_iter: Setting<u32>,

@@ -6,33 +6,9 @@
 
 mod rocp_common;
 use mitlc::geometry::Dir;
-use mitlc::rocp::discretize::{rk4_step, Lin};
 use mitlc::rocp::scp::cost_of;
 use mitlc::rocp::socp::{active_links, assemble, kkt_residual, Layout, Socp, SocpResult};
-use mitlc::rocp::{build, Problem, Tightening};
 use rocp_common::*;
-
-/// The linearization of the paper's dynamics along `(xs, us)`.
-fn linearize(p: &Problem, f: &Paper, xs: &[[f64; 2]], us: &[[f64; 2]]) -> Vec<Lin> {
-    (0..us.len())
-        .map(|k| Lin::of(&rk4_step(f, &p.nbr_pos, xs[k], us[k], p.h, 4), xs[k], us[k]))
-        .collect()
-}
-
-/// The straight line from x0 to x_des with zero inputs (states x_0..x_N).
-fn line(p: &Problem) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
-    let n = p.horizon;
-    let xs = (0..=n)
-        .map(|k| {
-            let s = k as f64 / n as f64;
-            [
-                p.x0[0] + s * (p.x_des[0] - p.x0[0]),
-                p.x0[1] + s * (p.x_des[1] - p.x0[1]),
-            ]
-        })
-        .collect();
-    (xs, vec![[0.0; 2]; n])
-}
 
 #[test]
 fn the_kkt_residual_is_small_exactly_at_the_subproblems_own_linearization() {
@@ -41,23 +17,11 @@ fn the_kkt_residual_is_small_exactly_at_the_subproblems_own_linearization() {
     for i in 0..2 {
         let ag = &model.agents[i];
         let f = paper_coupling(i);
-        let nb = nbr_starts(&model, i);
         for dir in Dir::ALL {
-            if !model.grid.contains(ag.start_cell.step(dir)) {
+            let Some(p) = start_problem(&model, i, dir) else {
                 continue;
-            }
-            let p = build(
-                &model,
-                i,
-                ag.start,
-                ag.start_cell,
-                dir,
-                0,
-                &nb,
-                Tightening::Nominal,
-            )
-            .expect("build");
-            let (xs, us) = line(&p);
+            };
+            let (xs, us) = line(&p, [0.0; 2]);
             let lins = linearize(&p, &f, &xs, &us);
             let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
             let delta = (4.0 * p.umax, 10.0);

@@ -154,6 +154,7 @@ fn from_json(j: &Value) -> Problem {
             max_iter: j["solver"]["max_iter"].as_u64().expect("it") as u32,
             scp_max_iter: j["solver"]["scp_max_iter"].as_u64().expect("it") as u32,
             scp_tol: j["solver"]["scp_tol"].as_f64().expect("tol"),
+            ..SolverOptions::default()
         },
         discretization: match j["discretization"]["method"].as_str() {
             Some("affine_exact") => Discretization::Affine,

@@ -34,12 +34,28 @@ pub struct Link {
 pub struct SolverOptions {
     pub tol_feas: f64,
     pub tol_gap: f64,
-    /// clarabel iterations per SOCP.
+    /// Interior-point iterations per SOCP: clarabel's limit, and the structured method's
+    /// (at most 50 of them before clarabel takes the subproblem).
     pub max_iter: u32,
     /// SCP outer iterations.
     pub scp_max_iter: u32,
     /// SCP step tolerance (∞-norm of the input change).
     pub scp_tol: f64,
+    /// Which solver takes the SOCP subproblems first (`docs/rocp.md`, "The structured
+    /// interior-point method"); not part of the exported instance.
+    #[serde(skip)]
+    pub method: SocpMethod,
+}
+
+/// The solver of the SOCP subproblems.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SocpMethod {
+    /// The Riccati-structured interior-point method (`rocp::ipm`), with clarabel for every
+    /// subproblem it does not solve to its tolerances (and for every infeasible one).
+    #[default]
+    Structured,
+    /// clarabel alone.
+    Clarabel,
 }
 
 impl Default for SolverOptions {
@@ -50,6 +66,7 @@ impl Default for SolverOptions {
             max_iter: 200,
             scp_max_iter: 30,
             scp_tol: 1e-6,
+            method: SocpMethod::default(),
         }
     }
 }
@@ -346,6 +363,7 @@ pub fn build(
             max_iter: c.solver.max_iter.value,
             scp_max_iter: c.solver.scp_max_iter.value,
             scp_tol: c.solver.scp_tol.value,
+            method: SocpMethod::default(),
         },
         discretization: Discretization::Rk4 { substeps: 4 },
         midpoints: true,

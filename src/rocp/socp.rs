@@ -20,7 +20,8 @@
 
 pub use super::discretize::Lin;
 use super::hessian::{cost_block, Hessian, M4};
-use super::problem::Problem;
+use super::ipm;
+use super::problem::{Problem, SocpMethod};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -69,6 +70,47 @@ impl Layout {
     pub fn w(&self, k: usize) -> usize {
         8 * self.n + if self.mid { self.n } else { 0 } + k
     }
+}
+
+/// The stage structure of the variables for [`ipm`]: stage k in 0..=N holds `x_k` (its state,
+/// k ≥ 1), then `u_k, s⁺_k, s⁻_k, σ_k` (k < N) and `w_{k−1}` (k ≥ 1, the trust-region excess
+/// of `x_k`). Every row of the SOCP lies within one stage, the dynamics lead from stage k to
+/// k + 1, and `P`'s blocks are the stages' `(x_k, u_k)`.
+pub fn stages(lay: &Layout) -> ipm::Stages {
+    let n = lay.n;
+    let mut of = vec![(0, 0); lay.nvar];
+    let (mut nx, mut nz) = (Vec::with_capacity(n + 1), Vec::with_capacity(n + 1));
+    for k in 0..=n {
+        let mut at = 0;
+        let mut put = |v: usize, at: &mut usize| {
+            of[v] = (k, *at);
+            *at += 1;
+        };
+        if k >= 1 {
+            put(lay.x(k, 0), &mut at);
+            put(lay.x(k, 1), &mut at);
+        }
+        nx.push(at);
+        if k < n {
+            for c in 0..2 {
+                put(lay.u(k, c), &mut at);
+            }
+            for c in 0..2 {
+                put(lay.sp(k, c), &mut at);
+            }
+            for c in 0..2 {
+                put(lay.sn(k, c), &mut at);
+            }
+            if lay.mid {
+                put(lay.sig(k), &mut at);
+            }
+        }
+        if k >= 1 {
+            put(lay.w(k - 1), &mut at);
+        }
+        nz.push(at);
+    }
+    ipm::Stages { of, nx, nz }
 }
 
 /// The data of one subproblem.
@@ -517,6 +559,20 @@ pub struct Socp {
     /// The constraint matrix's positions in triplet order and the permutation to CSC order
     /// (`nzval[i] = trip[perm[i]].2`), from the set-up.
     pattern: Option<Pattern>,
+    /// Subproblems solved by the structured method, and by clarabel.
+    pub counts: SolveCounts,
+    /// The structured method's last solution `(x, z)`, the next subproblem's start.
+    last: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+/// How many subproblems each solver took (the structured method's fallbacks included in
+/// `clarabel`).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveCounts {
+    pub structured: u32,
+    pub clarabel: u32,
+    /// Interior-point iterations of the structured method.
+    pub ipm_iterations: u32,
 }
 
 /// Positions `(row, col)` in triplet order, and the permutation to CSC order.
@@ -538,6 +594,8 @@ impl Socp {
             lambda_changed: false,
             hess: None,
             pattern: None,
+            counts: SolveCounts::default(),
+            last: None,
         }
     }
 
@@ -571,7 +629,70 @@ impl Socp {
         }
     }
 
+    /// Solves the subproblem: with the structured method first (unless `p.solver.method` says
+    /// clarabel), with clarabel if that does not reach its tolerances.
     pub fn solve(&mut self, p: &Problem, lay: &Layout, data: Data) -> SocpResult {
+        if p.solver.method == SocpMethod::Structured {
+            if let Some((x, duals, its)) = self.solve_structured(p, lay, &data) {
+                self.counts.structured += 1;
+                self.counts.ipm_iterations += its;
+                return solved(p, lay, &data, x, duals);
+            }
+        }
+        self.counts.clarabel += 1;
+        self.solve_clarabel(p, lay, data)
+    }
+
+    /// The structured interior-point method on the subproblem (`None`: it did not solve it).
+    fn solve_structured(
+        &mut self,
+        p: &Problem,
+        lay: &Layout,
+        data: &Data,
+    ) -> Option<(Vec<f64>, Vec<f64>, u32)> {
+        let (pm, q) = cost(p, lay, self.lambda, self.hess.as_ref());
+        let mut pt = Vec::with_capacity(pm.nzval.len());
+        for col in 0..pm.n {
+            for i in pm.colptr[col]..pm.colptr[col + 1] {
+                pt.push((pm.rowval[i], col, pm.nzval[i]));
+            }
+        }
+        // ipm takes the rows in the order zero cone, orthant, second-order cones.
+        let (mut n_eq, mut n_nn, mut socs) = (0, 0, Vec::new());
+        for c in &data.cones {
+            match c {
+                SupportedConeT::ZeroConeT(d) if n_nn == 0 && socs.is_empty() => n_eq += d,
+                SupportedConeT::NonnegativeConeT(d) if socs.is_empty() => n_nn += d,
+                SupportedConeT::SecondOrderConeT(d) => socs.push(*d),
+                _ => return None,
+            }
+        }
+        let qp = ipm::Qp {
+            nvar: lay.nvar,
+            p: &pt,
+            q: &q,
+            a: &data.trip,
+            b: &data.b,
+            n_eq,
+            n_nn,
+            socs: &socs,
+        };
+        let set = ipm::Settings {
+            tol_feas: p.solver.tol_feas,
+            tol_gap: p.solver.tol_gap,
+            max_iter: p.solver.max_iter.min(50),
+        };
+        let warm = self.last.as_ref().map(|(x, z)| ipm::Warm { x, z });
+        match ipm::solve(&qp, &stages(lay), set, warm) {
+            ipm::Outcome::Solved { x, z, iterations } => {
+                self.last = Some((x.clone(), z.clone()));
+                Some((x, z, iterations))
+            }
+            ipm::Outcome::Unstructured(_) | ipm::Outcome::Stopped(_) => None,
+        }
+    }
+
+    fn solve_clarabel(&mut self, p: &Problem, lay: &Layout, data: Data) -> SocpResult {
         let mut reused = false;
         let values = if self.rebuild || self.solver.is_none() {
             None
@@ -630,24 +751,7 @@ impl Socp {
         s.solve();
         match s.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                let n_eq = 2 * lay.n;
-                let z = &s.solution.z;
-                let dynamics: Vec<f64> = z.iter().take(n_eq).copied().collect();
-                let max_dyn = dynamics.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let n_inner = lay.n * lay.inner * p.corridor.halfplanes.len();
-                let inner = z
-                    .get(data.inner_row..data.inner_row + n_inner)
-                    .map(<[f64]>::to_vec)
-                    .unwrap_or_default();
-                SocpResult::Solved(
-                    s.solution.x.clone(),
-                    Multipliers {
-                        max_dyn,
-                        dynamics,
-                        inner,
-                        all: z.clone(),
-                    },
-                )
+                solved(p, lay, &data, s.solution.x.clone(), s.solution.z.clone())
             }
             // Only a full-accuracy certificate counts as infeasibility; a reduced-accuracy one
             // is reported as a solver failure.
@@ -655,4 +759,25 @@ impl Socp {
             st => SocpResult::Failed(format!("{st:?}")),
         }
     }
+}
+
+/// The result of a solved subproblem: its primal solution `x` and the dual `z` of every row.
+fn solved(p: &Problem, lay: &Layout, data: &Data, x: Vec<f64>, z: Vec<f64>) -> SocpResult {
+    let n_eq = 2 * lay.n;
+    let dynamics: Vec<f64> = z.iter().take(n_eq).copied().collect();
+    let max_dyn = dynamics.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let n_inner = lay.n * lay.inner * p.corridor.halfplanes.len();
+    let inner = z
+        .get(data.inner_row..data.inner_row + n_inner)
+        .map(<[f64]>::to_vec)
+        .unwrap_or_default();
+    SocpResult::Solved(
+        x,
+        Multipliers {
+            max_dyn,
+            dynamics,
+            inner,
+            all: z,
+        },
+    )
 }

@@ -6,6 +6,8 @@ use mitlc::dynamics::Coupling;
 use mitlc::geometry::{Grid, Hex};
 use mitlc::model::*;
 use mitlc::rational::{q, ratio};
+use mitlc::rocp::discretize::{rk4_step, Lin};
+use mitlc::rocp::{build, Problem, Tightening};
 use mitlc::span::Span;
 
 pub fn setting<T>(v: T) -> Setting<T> {
@@ -191,4 +193,47 @@ pub fn nbr_starts(model: &Model, i: usize) -> Vec<[f64; 2]> {
         .iter()
         .map(|&j| model.agents[j].start)
         .collect()
+}
+
+/// The ROCP of agent `i` (0-based) from its start cell in direction `dir`, at sample 0,
+/// nominal, neighbours at their starts; `None` if the target cell is outside the workspace.
+pub fn start_problem(model: &Model, i: usize, dir: mitlc::geometry::Dir) -> Option<Problem> {
+    let ag = &model.agents[i];
+    if !model.grid.contains(ag.start_cell.step(dir)) {
+        return None;
+    }
+    let nb = nbr_starts(model, i);
+    let p = build(
+        model,
+        i,
+        ag.start,
+        ag.start_cell,
+        dir,
+        0,
+        &nb,
+        Tightening::Nominal,
+    );
+    Some(p.expect("build"))
+}
+
+/// The linearization of the paper's dynamics along `(xs, us)` (RK4, 4 substeps).
+pub fn linearize(p: &Problem, f: &Paper, xs: &[[f64; 2]], us: &[[f64; 2]]) -> Vec<Lin> {
+    (0..us.len())
+        .map(|k| Lin::of(&rk4_step(f, &p.nbr_pos, xs[k], us[k], p.h, 4), xs[k], us[k]))
+        .collect()
+}
+
+/// The straight line from x0 to x_des (states x_0..x_N) with every input `u`.
+pub fn line(p: &Problem, u: [f64; 2]) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let n = p.horizon;
+    let xs = (0..=n)
+        .map(|k| {
+            let s = k as f64 / n as f64;
+            [
+                p.x0[0] + s * (p.x_des[0] - p.x0[0]),
+                p.x0[1] + s * (p.x_des[1] - p.x0[1]),
+            ]
+        })
+        .collect();
+    (xs, vec![u; n])
 }

@@ -1,0 +1,405 @@
+//! A primal-dual interior-point method for cone QPs with the stage structure of an optimal
+//! control problem, whose Newton systems are solved by a Riccati recursion over the stages
+//! (the approach of HPIPM, Frison & Diehl 2020), for the SCP subproblem (`docs/rocp.md`,
+//! "The structured interior-point method").
+//!
+//! The problem is clarabel's standard form, `min ½ xᵀPx + qᵀx` s.t. `Ax + s = b`, `s ∈ K`,
+//! with `K` = zero cone (`n_eq` rows) × nonnegative orthant (`n_nn` rows) × second-order
+//! cones, and the same meaning of the result (`x`, and the dual `z` of every row with
+//! `Px + q + Aᵀz = 0`). It is solved only when it has stage structure
+//! ([`Stages`]): every variable belongs to one stage; the first `nx_k` variables of stage `k`
+//! are its state; every equality row defines one state variable of stage `k + 1`, with
+//! coefficient one, from variables of stage `k`; every cone and every entry of `P` lies within
+//! one stage.
+//! Otherwise, or when the iteration does not reach its tolerances, the caller solves the
+//! problem with clarabel: this method decides nothing by itself (it reports no infeasibility).
+//!
+//! The iteration is Mehrotra's predictor-corrector with Nesterov-Todd scaling from an
+//! infeasible start (Vandenberghe, "The CVXOPT linear and quadratic cone program solvers",
+//! 2010, §§ 2–5). Eliminating the slacks and the cone duals leaves the equality-constrained
+//! QP `(P + GᵀW²G) Δx + AᵀΔy = r`, `A Δx = c` (`G`: the cone rows, `W`: the scaling), whose
+//! Hessian is block-diagonal by stage: one backward Riccati pass factors it and one backward
+//! and forward pass solve it, in time linear in the number of stages.
+
+mod cones;
+mod riccati;
+mod structure;
+
+use cones::Scaling;
+use riccati::Riccati;
+use structure::Structure;
+
+/// A cone QP in clarabel's standard form (rows: `n_eq` equalities, `n_nn` nonnegative rows,
+/// then second-order cones of the sizes `socs`, in this order).
+pub struct Qp<'a> {
+    pub nvar: usize,
+    /// Upper-triangle entries `(row, col, value)` of `P`, `row ≤ col`.
+    pub p: &'a [(usize, usize, f64)],
+    pub q: &'a [f64],
+    /// Entries `(row, col, value)` of `A`.
+    pub a: &'a [(usize, usize, f64)],
+    pub b: &'a [f64],
+    pub n_eq: usize,
+    pub n_nn: usize,
+    pub socs: &'a [usize],
+}
+
+/// The stage of every variable: `of[v] = (stage, local index)`, with the state first in each
+/// stage (`nx[k]` variables) and `nz[k]` variables in all.
+pub struct Stages {
+    pub of: Vec<(usize, usize)>,
+    pub nx: Vec<usize>,
+    pub nz: Vec<usize>,
+}
+
+/// Tolerances and the iteration budget.
+#[derive(Clone, Copy, Debug)]
+pub struct Settings {
+    pub tol_feas: f64,
+    pub tol_gap: f64,
+    pub max_iter: u32,
+}
+
+/// The result of one solve.
+#[derive(Debug)]
+pub enum Outcome {
+    /// Primal solution, the dual of every row (in row order), interior-point iterations.
+    Solved {
+        x: Vec<f64>,
+        z: Vec<f64>,
+        iterations: u32,
+    },
+    /// The problem lacks the stage structure.
+    Unstructured(&'static str),
+    /// The iteration stopped short of its tolerances (why).
+    Stopped(&'static str),
+}
+
+/// The iterate: primal `x`, equality duals `y`, slacks `s` and cone duals `z`.
+struct Point {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// The residuals at a point and the products they came from: `rx = Px + q + Aᵀy + Gᵀz`,
+/// `ry = Ax − b`, `rz = Gx + s − h`.
+struct Residuals {
+    rx: Vec<f64>,
+    ry: Vec<f64>,
+    rz: Vec<f64>,
+    px: Vec<f64>,
+    gx: Vec<f64>,
+}
+
+/// A search direction and the workspace that computes it.
+struct Direction {
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    dz: Vec<f64>,
+    ds: Vec<f64>,
+    /// Workspace by inequality row (three) and by variable (one), by equality row (one).
+    t: Vec<f64>,
+    u: Vec<f64>,
+    gdx: Vec<f64>,
+    g: Vec<f64>,
+    c: Vec<f64>,
+}
+
+impl Direction {
+    fn new(nvar: usize, n_eq: usize, m: usize) -> Direction {
+        Direction {
+            dx: vec![0.0; nvar],
+            dy: vec![0.0; n_eq],
+            dz: vec![0.0; m],
+            ds: vec![0.0; m],
+            t: vec![0.0; m],
+            u: vec![0.0; m],
+            gdx: vec![0.0; m],
+            g: vec![0.0; nvar],
+            c: vec![0.0; n_eq],
+        }
+    }
+}
+
+/// The problem with its structure, the factorization and the data the iteration needs.
+struct Solver<'a> {
+    qp: &'a Qp<'a>,
+    st: Structure,
+    ric: Riccati,
+    h: &'a [f64],
+    beq: &'a [f64],
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Solves the cone QP `qp` with the stage structure `st`.
+/// How far a warm start's slacks and duals are pushed into the cone. Measured on the
+/// subproblems of `benches/rocp.rs` (mean interior-point iterations at N = 12 / 24, 13.4 / 14.1
+/// from the cold start): 1e-3: 13.6 / –, 1e-2: 11.4 / –, 0.1: 10.9 / –, 0.3: 10.9 / 10.6,
+/// 0.5: 10.9 / 10.9, 1: 10.8 / 10.9, 3: 11.3 / 11.6, 10: 11.6 / 12.1.
+const WARM_DELTA: f64 = 0.5;
+
+/// A previous solution to start from: `x` and the duals `z` of every row, as
+/// [`Outcome::Solved`] gives them, of a problem with the same rows and variables.
+pub struct Warm<'a> {
+    pub x: &'a [f64],
+    pub z: &'a [f64],
+}
+
+pub fn solve(qp: &Qp, st: &Stages, set: Settings, warm: Option<Warm>) -> Outcome {
+    let st = match Structure::new(qp, st) {
+        Ok(s) => s,
+        Err(why) => return Outcome::Unstructured(why),
+    };
+    let ric = Riccati::new(&st);
+    let mut solver = Solver {
+        qp,
+        st,
+        ric,
+        h: &qp.b[qp.n_eq..],
+        beq: &qp.b[..qp.n_eq],
+    };
+    solver.run(set, warm)
+}
+
+impl Solver<'_> {
+    fn residuals(&self, pt: &Point, r: &mut Residuals) {
+        let st = &self.st;
+        r.px.fill(0.0);
+        for &(i, j, v) in &st.p {
+            r.px[i] += v * pt.x[j];
+            if i != j {
+                r.px[j] += v * pt.x[i];
+            }
+        }
+        for i in 0..st.q.len() {
+            r.rx[i] = r.px[i] + st.q[i];
+        }
+        self.st.mul_a_add_at(&pt.x, &pt.y, &mut r.ry, &mut r.rx);
+        for (ry, b) in r.ry.iter_mut().zip(self.beq) {
+            *ry -= b;
+        }
+        self.st.add_gt(&pt.z, &mut r.rx);
+        self.st.mul_g(&pt.x, &mut r.gx);
+        for i in 0..r.gx.len() {
+            r.rz[i] = r.gx[i] + pt.s[i] - self.h[i];
+        }
+    }
+
+    /// The Newton direction for the complementarity right-hand side `ds_rhs`
+    /// (`λ ∘ (W Δs + W⁻¹ Δz) = ds_rhs`) and the full residuals: with `t = λ ⋄ ds_rhs` and
+    /// `u = W² rz + W t`, `(P + GᵀW²G) Δx + AᵀΔy = −rx − Gᵀu`, `A Δx = −ry`, then
+    /// `Δz = W² G Δx + u` and `Δs = −rz − G Δx`.
+    fn direction(
+        &mut self,
+        sc: &Scaling,
+        r: &Residuals,
+        ds_rhs: &[f64],
+        d: &mut Direction,
+    ) -> bool {
+        let k = &self.st.cones;
+        let m = self.h.len();
+        k.jdiv(&sc.lambda, ds_rhs, &mut d.t);
+        // u = W (W rz + t), with dz as scratch.
+        sc.apply(k, &r.rz, &mut d.dz, false);
+        for i in 0..m {
+            d.dz[i] += d.t[i];
+        }
+        sc.apply(k, &d.dz, &mut d.u, false);
+        d.g.copy_from_slice(&r.rx);
+        self.st.add_gt(&d.u, &mut d.g);
+        for (c, ry) in d.c.iter_mut().zip(&r.ry) {
+            *c = -ry;
+        }
+        if !self.ric.solve(&self.st, &d.g, &d.c, &mut d.dx, &mut d.dy) {
+            return false;
+        }
+        self.st.mul_g(&d.dx, &mut d.gdx);
+        sc.apply_sq(k, &d.gdx, &mut d.dz);
+        for i in 0..m {
+            d.dz[i] += d.u[i];
+            d.ds[i] = -r.rz[i] - d.gdx[i];
+        }
+        true
+    }
+
+    /// The starting point (Vandenberghe 2010, § 5.3): the solution of the Newton system with
+    /// `W = I`, its slacks `s = h − Gx` and duals `z = −s` shifted into the cone's interior.
+    fn start(&mut self) -> Option<Point> {
+        let k = self.st.cones.clone();
+        let sc = Scaling::identity(&k);
+        if !self.ric.factor(&self.st, &sc) {
+            return None;
+        }
+        let mut g = self.st.q.clone();
+        let minus_h: Vec<f64> = self.h.iter().map(|v| -v).collect();
+        self.st.add_gt(&minus_h, &mut g);
+        let mut x = vec![0.0; self.qp.nvar];
+        let mut y = vec![0.0; self.qp.n_eq];
+        if !self.ric.solve(&self.st, &g, self.beq, &mut x, &mut y) {
+            return None;
+        }
+        let m = self.h.len();
+        let mut gx = vec![0.0; m];
+        self.st.mul_g(&x, &mut gx);
+        let mut s: Vec<f64> = (0..m).map(|i| self.h[i] - gx[i]).collect();
+        let mut z: Vec<f64> = s.iter().map(|v| -v).collect();
+        for v in [&mut s, &mut z] {
+            let t = k.shift_needed(v);
+            let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if t >= -1e-8 * norm.max(1.0) {
+                k.add_identity(v, 1.0 + t);
+            }
+        }
+        Some(Point { x, y, s, z })
+    }
+
+    /// Whether the point meets the tolerances (clarabel's criteria: the residuals relative to
+    /// the data and the products, the gap absolute or relative to the smaller objective).
+    fn converged(&self, pt: &Point, r: &Residuals, set: &Settings) -> Option<bool> {
+        let gap = dot(&pt.s, &pt.z);
+        let pcost = 0.5 * dot(&pt.x, &r.px) + dot(&self.st.q, &pt.x);
+        let dcost = pcost + dot(&pt.y, &r.ry) + dot(&pt.z, &r.rz) - gap;
+        let pres = inf_norm(&r.ry).max(inf_norm(&r.rz))
+            / 1f64.max(inf_norm(self.qp.b)).max(inf_norm(&r.gx));
+        let dres = inf_norm(&r.rx) / 1f64.max(inf_norm(self.qp.q)).max(inf_norm(&r.px));
+        let gap_rel = gap / 1f64.max(pcost.abs().min(dcost.abs()));
+        if !(pres.is_finite() && dres.is_finite() && gap.is_finite()) {
+            return None;
+        }
+        Some(
+            pres <= set.tol_feas
+                && dres <= set.tol_feas
+                && (gap <= set.tol_gap || gap_rel <= set.tol_gap),
+        )
+    }
+
+    /// The starting point from a previous solution: its `x`, `y`, `z` and the slacks of `x`
+    /// in the new rows, every slack and dual pushed at least `delta` into the cone.
+    fn start_warm(&self, w: &Warm, delta: f64) -> Option<Point> {
+        let (nvar, n_eq, m) = (self.qp.nvar, self.qp.n_eq, self.h.len());
+        if w.x.len() != nvar || w.z.len() != n_eq + m {
+            return None;
+        }
+        let mut x = vec![0.0; nvar];
+        for (v, &j) in self.st.pos.iter().enumerate() {
+            x[j] = w.x[v];
+        }
+        let y = w.z[..n_eq].to_vec();
+        let mut z = w.z[n_eq..].to_vec();
+        let mut gx = vec![0.0; m];
+        self.st.mul_g(&x, &mut gx);
+        let mut s: Vec<f64> = (0..m).map(|i| self.h[i] - gx[i]).collect();
+        let k = &self.st.cones;
+        for v in [&mut s, &mut z] {
+            for e in v.iter_mut().take(k.n_nn) {
+                *e = e.max(delta);
+            }
+            let mut at = k.n_nn;
+            for &q in &k.socs {
+                let n1 = v[at + 1..at + q].iter().map(|a| a * a).sum::<f64>().sqrt();
+                if v[at] < n1 + delta {
+                    v[at] = n1 + delta;
+                }
+                at += q;
+            }
+        }
+        Some(Point { x, y, s, z })
+    }
+
+    fn run(&mut self, set: Settings, warm: Option<Warm>) -> Outcome {
+        let k = self.st.cones.clone();
+        let (nvar, n_eq, m) = (self.qp.nvar, self.qp.n_eq, self.h.len());
+        let degree = k.degree().max(1) as f64;
+        let from_warm = warm.and_then(|w| self.start_warm(&w, WARM_DELTA));
+        let Some(mut pt) = from_warm.or_else(|| self.start()) else {
+            return Outcome::Stopped("starting point");
+        };
+        let mut r = Residuals {
+            rx: vec![0.0; nvar],
+            ry: vec![0.0; n_eq],
+            rz: vec![0.0; m],
+            px: vec![0.0; nvar],
+            gx: vec![0.0; m],
+        };
+        let mut sc = Scaling::identity(&k);
+        let (mut aff, mut d) = (Direction::new(nvar, n_eq, m), Direction::new(nvar, n_eq, m));
+        let (mut ll, mut rhs, mut wds, mut wdz) =
+            (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        for it in 0..=set.max_iter {
+            self.residuals(&pt, &mut r);
+            match self.converged(&pt, &r, &set) {
+                None => return Outcome::Stopped("non-finite iterate"),
+                Some(true) => {
+                    let mut z = pt.y;
+                    z.extend_from_slice(&pt.z);
+                    return Outcome::Solved {
+                        x: self.st.pos.iter().map(|&j| pt.x[j]).collect(),
+                        z,
+                        iterations: it,
+                    };
+                }
+                Some(false) if it == set.max_iter => break,
+                Some(false) => {}
+            }
+            if !sc.update(&k, &pt.s, &pt.z) {
+                return Outcome::Stopped("left the cone");
+            }
+            if !self.ric.factor(&self.st, &sc) {
+                return Outcome::Stopped("factorization");
+            }
+            // Predictor: the affine direction, ds_rhs = −λ∘λ.
+            k.jprod(&sc.lambda, &sc.lambda, &mut ll);
+            for i in 0..m {
+                rhs[i] = -ll[i];
+            }
+            if !self.direction(&sc, &r, &rhs, &mut aff) {
+                return Outcome::Stopped("solve");
+            }
+            let alpha_aff = k
+                .max_step(&pt.s, &aff.ds, 1.0)
+                .min(k.max_step(&pt.z, &aff.dz, 1.0));
+            let sigma = (1.0 - alpha_aff).powi(3);
+            let mu = dot(&pt.s, &pt.z) / degree;
+            // Corrector: ds_rhs = −λ∘λ − (WΔs_a)∘(W⁻¹Δz_a) + σμe.
+            sc.apply(&k, &aff.ds, &mut wds, false);
+            sc.apply(&k, &aff.dz, &mut wdz, true);
+            k.jprod(&wds, &wdz, &mut rhs);
+            for i in 0..m {
+                rhs[i] = -ll[i] - rhs[i];
+            }
+            k.add_identity(&mut rhs, sigma * mu);
+            if !self.direction(&sc, &r, &rhs, &mut d) {
+                return Outcome::Stopped("solve");
+            }
+            let alpha_max = k.max_step(&pt.s, &d.ds, f64::INFINITY).min(k.max_step(
+                &pt.z,
+                &d.dz,
+                f64::INFINITY,
+            ));
+            let alpha = (0.99 * alpha_max).min(1.0);
+            if alpha.is_nan() || alpha <= 1e-10 {
+                return Outcome::Stopped("step too short");
+            }
+            for (v, dv) in [
+                (&mut pt.x, &d.dx),
+                (&mut pt.y, &d.dy),
+                (&mut pt.s, &d.ds),
+                (&mut pt.z, &d.dz),
+            ] {
+                for (a, b) in v.iter_mut().zip(dv) {
+                    *a += alpha * b;
+                }
+            }
+        }
+        Outcome::Stopped("iteration limit")
+    }
+}
