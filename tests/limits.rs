@@ -838,17 +838,32 @@ fn max_seconds_bounds_the_explanation_stage() {
     let _one = one_timed_run_at_a_time();
     // No plan: the tightening of `robustness = lipschitz` blocks every move. Synthesis ends
     // within a few hundredths of a second; the explanation (minimal set of needed blocked
-    // transitions, each one's binding constraint) alone takes seconds, and stops at the limit.
+    // transitions, each one's binding constraint) takes most of the run. How long depends on
+    // the machine, so a first run (`--timings`) measures it; the second run is given the
+    // search's time plus half the explanation's, and must stop inside the explanation, within
+    // 10 %.
     let src = std::fs::read_to_string(root().join("tests/synth/E0608_paper_lipschitz.mitlsys"))
         .expect("spec");
-    let (code, e, secs) = synth_timed("lipschitz.mitlsys", &src, "1", &[]);
+    let (code, e, _) = synth_timed("lipschitz_probe.mitlsys", &src, "60", &["--timings"]);
+    assert_eq!(code, Some(1), "{e}");
+    let stage_secs = |name: &str| -> f64 {
+        e.split(&format!("{name} "))
+            .nth(1)
+            .and_then(|t| t.split(' ').next())
+            .and_then(|t| t.parse().ok())
+            .expect("the timings line")
+    };
+    let (search, explanation) = (stage_secs("search (with ROCPs)"), stage_secs("explanation"));
+    let limit = ((search + explanation / 2.0) * 100.0).round() / 100.0;
+    assert!(limit >= 0.2, "the explanation took only {explanation} s");
+    let (code, e, secs) = synth_timed("lipschitz.mitlsys", &src, &limit.to_string(), &[]);
     assert_eq!(code, Some(1), "{e}");
     assert!(e.contains("[E0608]"), "{e}");
     assert!(
         e.contains("time limit") && e.contains("`max_seconds`"),
         "the explanation says where it stopped: {e}"
     );
-    assert!(secs <= 2.2, "{secs} s for a limit of 2 s");
+    assert!(secs <= 1.1 * limit, "{secs} s for a limit of {limit} s");
 }
 
 // ---- the automaton's limits: E0402 names the cap hit; max_seconds and max_memory bound
@@ -1054,21 +1069,43 @@ fn max_validation_retries_ends_the_refinement_by_validation_with_e0652() {
 fn max_seconds_stops_a_slow_rocp_diagnosis_inside_it() {
     let _one = one_timed_run_at_a_time();
     // u_max = 20 against a drift of about 30: the explanation diagnoses the needed blocked
-    // transitions (relaxations and a bisection over infeasible ROCPs, a second or more each).
-    // Every SCP run looks at the deadline before each convex subproblem, so a diagnosis still
-    // running at the limit stops there: the run ends within 10 % of it (it ended at 1.97 s
-    // under a 1 s limit and at 4.6 s under 4 s when only the start of each diagnosis looked
-    // at the deadline), and the diagnoses cut short are counted as not diagnosed, not
-    // reported with partial numbers.
+    // transitions (relaxations and a bisection over infeasible ROCPs). Every SCP run looks at
+    // the deadline before each convex subproblem, so a diagnosis still running at the limit
+    // stops there: the run ends within 10 % of it (it ended at 1.97 s under a 1 s limit and
+    // at 4.6 s under 4 s when only the start of each diagnosis looked at the deadline), and
+    // the diagnoses cut short are counted as not diagnosed, not reported with partial numbers.
+    // The limit must fall inside the explanation, wherever this machine puts it now: an
+    // unlimited run first gives the end of the search and the end of the run (on a quiet
+    // machine 0.34 s and 1.5 s; with clarabel alone 1.6 s and 3.6 s), and the limit is their
+    // midpoint. A fixed limit was load-dependent: under load the search alone outlasted it.
     let src =
         std::fs::read_to_string(root().join("tests/synth/E0608_paper_umax_too_small.mitlsys"))
             .expect("spec");
-    let (code, e, secs) = synth_timed("umax_small_limited.mitlsys", &src, "2", &[]);
+    let unlimited = run_path(
+        "synth",
+        &temp("umax_small_unlimited.mitlsys", src.as_bytes()),
+        &["--quiet", "--timings"],
+    );
+    let timings = stderr(&unlimited);
+    let seconds_after = |key: &str| -> f64 {
+        let at = timings.find(key).map(|i| i + key.len()).expect("timings");
+        let rest = &timings[at..];
+        rest[..rest.find(' ').expect("unit")]
+            .parse()
+            .expect("seconds")
+    };
+    let (search, total) = (
+        seconds_after("search (with ROCPs) "),
+        seconds_after("total "),
+    );
+    let limit = ((search + total) * 5.0).round() / 10.0;
+    assert!(search < limit && limit < total, "{timings}");
+    let (code, e, secs) = synth_timed("umax_small_limited.mitlsys", &src, &limit.to_string(), &[]);
     assert_eq!(code, Some(1), "{e}");
     assert!(e.contains("[E0608]"), "{e}");
     assert!(
-        e.contains("were not diagnosed: the time limit of 2 s"),
+        e.contains(&format!("were not diagnosed: the time limit of {limit} s")),
         "{e}"
     );
-    assert!(secs <= 2.2, "{secs} s for a limit of 2 s");
+    assert!(secs <= 1.1 * limit, "{secs} s for a limit of {limit} s");
 }
