@@ -12,7 +12,8 @@
 //!   prediction is feasible), as the closed-loop controller solves it.
 //!
 //! Run: `cargo bench --bench rocp` (release; `ROCP_BENCH_REPS`, `ROCP_BENCH_N` for
-//! profiling, `ROCP_BENCH_METHOD=clarabel` for clarabel alone). Prints p10, median, p95 of the solve time and the mean number of SCP iterations
+//! profiling, `ROCP_BENCH_METHOD=clarabel` for clarabel alone, `ROCP_BENCH_CARRY=0` for warm
+//! starts without the previous SOCP's primal-dual point). Prints p10, median, p95 of the solve time and the mean number of SCP iterations
 //! (SOCPs solved) per instance.
 
 #[path = "common/rocp_instances.rs"]
@@ -45,6 +46,12 @@ fn method() -> SocpMethod {
         Ok("clarabel") => SocpMethod::Clarabel,
         _ => SocpMethod::Structured,
     }
+}
+
+/// `ROCP_BENCH_CARRY=0`: the warm starts leave out the previous SOCP's primal-dual point
+/// (`Warm::carry`), as before it was carried.
+fn carry_on() -> bool {
+    std::env::var("ROCP_BENCH_CARRY").as_deref() != Ok("0")
 }
 
 fn iterations(o: &Outcome) -> u32 {
@@ -95,7 +102,8 @@ fn main() {
             let Some(Outcome::Feasible(s)) = first else {
                 continue;
             };
-            let (_, lambda) = solve_warm(&i.problem, &i.f, None);
+            let (_, next) = solve_warm(&i.problem, &i.f, None);
+            let carry = next.carry.as_ref().filter(|_| carry_on());
             let x1 = [s.states[1][0] + 0.01, s.states[1][1] - 0.01];
             let Some(p1) = i.problem.at_sample(1, x1, &i.problem.nbr_pos) else {
                 continue;
@@ -103,8 +111,9 @@ fn main() {
             let warm_start = Warm {
                 inputs: &s.inputs[1..],
                 states: s.states.get(2..),
-                lambda,
+                lambda: next.lambda,
                 real_time: false,
+                carry,
             };
             for r in 0..reps {
                 let t = Instant::now();

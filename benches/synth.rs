@@ -23,6 +23,9 @@ struct Row {
     validation: f64,
     total: f64,
     wall: f64,
+    /// The validation's MPC solves and their median time (ms).
+    mpc_solves: usize,
+    mpc_median: f64,
     rocps: u64,
     states: u64,
     rounds: u32,
@@ -59,6 +62,8 @@ fn run(name: &str, src: &str, opts: &SynthOptions) -> Row {
             validation: f64::NAN,
             total: f64::NAN,
             wall: f64::NAN,
+            mpc_solves: 0,
+            mpc_median: f64::NAN,
             rocps: 0,
             states: 0,
             rounds: 0,
@@ -89,6 +94,8 @@ fn run(name: &str, src: &str, opts: &SynthOptions) -> Row {
         validation: m(&|r| r.timings.validation),
         total: m(&|r| r.timings.total),
         wall: median(walls),
+        mpc_solves: first.timings.mpc_solves,
+        mpc_median: m(&|r| 1e3 * r.timings.mpc_median),
         rocps: first.stats.rocps_solved,
         states: first.stats.product_states,
         rounds: first.stats.rounds,
@@ -97,14 +104,14 @@ fn run(name: &str, src: &str, opts: &SynthOptions) -> Row {
 
 fn print_header() {
     println!(
-        "| case | outcome | runs | tba s | compile s | search s | validation s | total s | wall s | ROCPs solved | product states | rounds |"
+        "| case | outcome | runs | tba s | compile s | search s | validation s | total s | wall s | MPC solves | MPC median ms | ROCPs solved | product states | rounds |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
 fn print_row(r: &Row) {
     println!(
-        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} |",
+        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.3} | {} | {} | {} |",
         r.name,
         r.outcome,
         r.runs,
@@ -114,6 +121,8 @@ fn print_row(r: &Row) {
         r.validation,
         r.total,
         r.wall,
+        r.mpc_solves,
+        r.mpc_median,
         r.rocps,
         r.states,
         r.rounds

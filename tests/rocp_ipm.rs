@@ -113,3 +113,72 @@ fn a_subproblem_the_structured_method_cannot_solve_is_decided_by_clarabel() {
     );
     assert_eq!((socp.counts.structured, socp.counts.clarabel), (0, 1));
 }
+
+/// `b − A·x` of every row.
+fn row_residuals(data: &mitlc::rocp::socp::Data, x: &[f64]) -> Vec<f64> {
+    let mut r = data.b.clone();
+    for &(i, j, v) in &data.trip {
+        r[i] -= v * x[j];
+    }
+    r
+}
+
+#[test]
+fn the_carried_point_shifted_by_one_period_meets_each_row_as_it_met_the_next_periods() {
+    // A subproblem at sample 0 is solved; the subproblem at sample 1 starts from its predicted
+    // x_1 and is linearized along the same guess shifted by one sample, so its period k is the
+    // first one's period k + 1. The carried solution shifted into it must leave in every row
+    // of period k the residual it left in the same row of period k + 1, and its duals must be
+    // those rows' duals: the shift maps variables and rows alike.
+    let model = paper_model(60.0);
+    let mut checked = 0;
+    for i in 0..3 {
+        let f = paper_coupling(i);
+        for dir in Dir::ALL {
+            let Some(p) = start_problem(&model, i, dir) else {
+                continue;
+            };
+            let (xs, us) = line(&p, [1.0, -1.0]);
+            let lins = linearize(&p, &f, &xs, &us);
+            let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+            let delta = (5.0, 0.5);
+            let data = assemble(&p, &lay, &lins, &us, &xs, delta);
+            let mut socp = Socp::new(1e3);
+            let SocpResult::Solved(z, m) = socp.solve(&p, &lay, data) else {
+                continue;
+            };
+            let carry = socp.carry(&lay).expect("a structured solution");
+            let x1 = [z[lay.x(1, 0)], z[lay.x(1, 1)]];
+            let p1 = p.at_sample(1, x1, &p.nbr_pos).expect("sample 1");
+            let lay1 = Layout::new(p1.horizon, lay.inner, active_links(&p1));
+            assert_eq!(lay1.n + 1, lay.n);
+            let data1 = assemble(&p1, &lay1, &lins[1..], &us[1..], &xs[1..], delta);
+            let (x, duals) = carry
+                .shifted(&lay1, &data1.groups)
+                .expect("the layouts correspond");
+            assert_eq!((x.len(), duals.len()), (lay1.nvar, data1.nrows));
+            let data0 = assemble(&p, &lay, &lins, &us, &xs, delta);
+            let (r0, r1) = (row_residuals(&data0, &z), row_residuals(&data1, &x));
+            for g in &data1.groups {
+                let o = data0
+                    .groups
+                    .iter()
+                    .find(|o| o.block == g.block && o.k == g.k + 1)
+                    .expect("the next period's rows");
+                assert_eq!(o.len, g.len, "{:?} {}", g.block, g.k);
+                for j in 0..g.len {
+                    let (a, b) = (r1[g.start + j], r0[o.start + j]);
+                    assert!(
+                        (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                        "{dir:?} {:?} period {} row {j}: residual {a} against {b}",
+                        g.block,
+                        g.k
+                    );
+                    assert_eq!(duals[g.start + j], m.all[o.start + j]);
+                }
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 12, "only {checked} subproblems");
+}

@@ -2,7 +2,8 @@
 //! at every sample the decreasing-horizon ROCP is solved from the measured state, the first
 //! input is applied, and the true dynamics are integrated with RK4 with the neighbours' given
 //! trajectories. Each solve is warm-started from the previous one's inputs shifted by one
-//! sample and its final SCP slack weight.
+//! sample, its final SCP slack weight and its last SOCP's primal-dual point shifted by one
+//! period.
 
 use super::discretize::rk4_plain;
 use super::problem::Problem;
@@ -119,7 +120,7 @@ pub fn closed_loop(
     let mut t = f64::from(p0.z) * h;
     // The previous solution (inputs, predicted states) and its SCP's final slack weight.
     let mut prev: Option<Solution> = None;
-    let mut warm_lambda: Option<f64> = None;
+    let mut next = super::scp::Next::default();
     let record = |out: &mut ClosedLoop, t: f64, x: [f64; 2], nbrs: &[[f64; 2]]| {
         out.times.push(t);
         out.states.push(x);
@@ -160,17 +161,18 @@ pub fn closed_loop(
             };
             return out;
         };
-        let (o, lambda) = solve_warm(
+        let (o, after) = solve_warm(
             &p,
             f,
             prev.as_ref().map(|s| Warm {
                 inputs: s.inputs.get(1..).unwrap_or(&[]),
                 states: s.states.get(2..),
-                lambda: warm_lambda,
+                lambda: next.lambda,
                 real_time: true,
+                carry: next.carry.as_ref(),
             }),
         );
-        warm_lambda = lambda;
+        next = after;
         let Outcome::Feasible(s) = o else {
             out.end = End::Failed { z, t, outcome: o };
             return out;

@@ -26,5 +26,6 @@ pub use problem::{build, Link, Problem, SocpMethod, SolverOptions, Tightening};
 pub use report::{explain_infeasible, instance_json, report_text};
 pub use scp::{
     decide, presolve, solve, solve_warm, with_deadline, Binding, Decision, Evidence, Infeasibility,
-    Outcome, Solution, Tightened, Warm,
+    Next, Outcome, Solution, Tightened, Warm,
 };
+pub use socp::Carry;

@@ -5,7 +5,7 @@ use super::discretize::{offset, rk4_step, AffineMap, Discretization, Lin, Step, 
 use super::hessian::{lagrangian_hessian, Weights};
 use super::problem::Problem;
 use super::socp::{
-    active_links, assemble, curvature, kkt_residual, Layout, Multipliers, Socp, SocpResult,
+    active_links, assemble, curvature, kkt_residual, Carry, Layout, Multipliers, Socp, SocpResult,
 };
 use crate::dynamics::Coupling;
 use crate::geometry::{HalfPlane, Side};
@@ -596,12 +596,14 @@ fn max_diff(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 }
 
 pub(crate) fn run(p: &Problem, f: &dyn Coupling, warm: Option<&[[f64; 2]]>) -> Core {
-    run_from(p, f, warm, None, None, false).0
+    run_from(p, f, warm, None, None, false, None).0
 }
 
 /// The SCP from the inputs `warm`, linearized along `warm_states` (`x_1..x_N`; `None`: the
 /// inputs' rollout), with the initial slack weight `lambda0` (clamped to the problem's own
-/// range; `None`: the default start λ_max / 10⁵). Also returns the final slack weight.
+/// range; `None`: the default start λ_max / 10⁵), the first subproblem started from `carry`
+/// shifted by one period ([`Socp::start_from`]). Also returns the final slack weight and the
+/// last structured solution.
 ///
 /// First with second-order information (SQP); if that run stalls without a verdict
 /// (`ScpMaxIterations`, `ScpTrustRegionCollapsed`), the first-order SCP is run again from the
@@ -614,8 +616,9 @@ fn run_from(
     warm_states: Option<&[[f64; 2]]>,
     lambda0: Option<f64>,
     real_time: bool,
-) -> (Core, f64) {
-    let first = run_scp(p, f, warm, warm_states, lambda0, real_time, true);
+    carry: Option<&Carry>,
+) -> (Core, f64, Option<Carry>) {
+    let first = run_scp(p, f, warm, warm_states, lambda0, real_time, true, carry);
     let spent = match &first.0 {
         Core::Failure { status, iterations }
             if status == "ScpMaxIterations" || status == "ScpTrustRegionCollapsed" =>
@@ -624,7 +627,8 @@ fn run_from(
         }
         _ => return first,
     };
-    let (core, lambda) = run_scp(p, f, warm, warm_states, lambda0, real_time, false);
+    let (core, lambda, carried) =
+        run_scp(p, f, warm, warm_states, lambda0, real_time, false, carry);
     let add = |n: u32| n.saturating_add(spent);
     let core = match core {
         Core::Feasible(mut s) => {
@@ -647,7 +651,7 @@ fn run_from(
             iterations: add(iterations),
         },
     };
-    (core, lambda)
+    (core, lambda, carried)
 }
 
 /// The initial iterate: the warm inputs (clipped to the input ball) with the warm states
@@ -1059,22 +1063,26 @@ fn run_scp(
     lambda0: Option<f64>,
     real_time: bool,
     second_order: bool,
-) -> (Core, f64) {
+    carry: Option<&Carry>,
+) -> (Core, f64, Option<Carry>) {
     let model = Discrete::new(p, f);
     let lay = Layout::new(p.horizon, model.inner_count(), active_links(p));
     let guess = initial_guess(p, f, &model, warm, warm_states);
     let mut scp = Scp::new(&model, &lay, guess, lambda0, (real_time, second_order));
     let mut socp = Socp::new(scp.lambda);
+    if let Some(c) = carry {
+        socp.start_from(c.clone());
+    }
     let mut collapsed = false;
     while scp.iterations < p.solver.scp_max_iter {
         if deadline_passed() {
             let status = DEADLINE_STATUS.to_string();
             let iterations = scp.iterations;
-            return (Core::Failure { status, iterations }, scp.lambda);
+            return (Core::Failure { status, iterations }, scp.lambda, None);
         }
         match scp.iterate(&mut socp) {
             Flow::Continue => {}
-            Flow::Stop(core) => return (core, scp.lambda),
+            Flow::Stop(core) => return (core, scp.lambda, socp.carry(&lay)),
             Flow::Collapsed => {
                 collapsed = true;
                 break;
@@ -1082,7 +1090,7 @@ fn run_scp(
         }
     }
     let core = scp.out_of_budget(&mut socp, collapsed);
-    (core, scp.lambda)
+    (core, scp.lambda, socp.carry(&lay))
 }
 
 /// The iterate `us` as an unconverged solution, if its nonlinear prediction meets every
@@ -1258,21 +1266,35 @@ pub struct Warm<'a> {
     /// instead of iterating to a stationary point. For the closed loop, where only the first
     /// input is applied and the true trajectory is checked.
     pub real_time: bool,
+    /// The previous sample's last structured SOCP solution ([`Next::carry`]), the first
+    /// subproblem's primal-dual start shifted by one period.
+    pub carry: Option<&'a Carry>,
+}
+
+/// What [`solve_warm`] hands to the next sample's warm start.
+#[derive(Clone, Debug, Default)]
+pub struct Next {
+    /// The SCP's final slack weight.
+    pub lambda: Option<f64>,
+    /// The last subproblem's structured solution (`None`: none was solved by the structured
+    /// method, or the run was stopped).
+    pub carry: Option<Carry>,
 }
 
 /// Like [`solve`], from the warm start `warm` (`None`: cold, exactly as [`solve`]). Also
-/// returns the SCP's final slack weight, for the next sample's warm start. The closed loop's
+/// returns the SCP's final slack weight and its last subproblem's solution, for the next
+/// sample's warm start. The closed loop's
 /// controllers solve this way (the usual shift initialization of real-time NMPC): the
 /// previous prediction is close to the new optimum, and the multipliers of successive samples
 /// are close, so the first subproblem already weighs the dynamics slack as the last one of the
 /// previous sample did.
-pub fn solve_warm(p: &Problem, f: &dyn Coupling, warm: Option<Warm<'_>>) -> (Outcome, Option<f64>) {
+pub fn solve_warm(p: &Problem, f: &dyn Coupling, warm: Option<Warm<'_>>) -> (Outcome, Next) {
     if let Err(d) = p.validate() {
         let o = Outcome::SolverFailure {
             status: format!("InvalidProblem: {}", d.message),
             iterations: 0,
         };
-        return (o, None);
+        return (o, Next::default());
     }
     if let Some(binding) = empty_sets(p) {
         let o = Outcome::Infeasible(Infeasibility {
@@ -1281,13 +1303,25 @@ pub fn solve_warm(p: &Problem, f: &dyn Coupling, warm: Option<Warm<'_>>) -> (Out
             slack: 0.0,
             iterations: 0,
         });
-        return (o, None);
+        return (o, Next::default());
     }
-    let (core, lambda) = match warm {
-        Some(w) => run_from(p, f, Some(w.inputs), w.states, w.lambda, w.real_time),
-        None => run_from(p, f, None, None, None, false),
+    let (core, lambda, carry) = match warm {
+        Some(w) => run_from(
+            p,
+            f,
+            Some(w.inputs),
+            w.states,
+            w.lambda,
+            w.real_time,
+            w.carry,
+        ),
+        None => run_from(p, f, None, None, None, false, None),
     };
-    (outcome_of(p, f, core), Some(lambda))
+    let next = Next {
+        lambda: Some(lambda),
+        carry,
+    };
+    (outcome_of(p, f, core), next)
 }
 
 /// The outcome of an SCP result, an infeasible one diagnosed.

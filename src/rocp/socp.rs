@@ -26,6 +26,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use std::collections::HashMap;
 
 /// Index map of the variables, and the connectivity constraints the SOCP carries.
 #[derive(Clone, Debug)]
@@ -123,6 +124,8 @@ pub struct Data {
     /// First row of the interior corridor checks (`N · inner · half-planes` rows, by period,
     /// check point and half-plane).
     pub inner_row: usize,
+    /// The rows by kind and period, in row order.
+    pub groups: Vec<Group>,
 }
 
 /// Assembles the constraints around the guess `(ubar, Δ)` with the linearizations `lin`.
@@ -139,6 +142,7 @@ pub fn assemble(
         b: Vec::new(),
         row: 0,
         cones: Vec::new(),
+        groups: Vec::with_capacity(11 * lay.n + 1),
     };
     dynamics_rows(&mut rows, p, lay, lin);
     let n_eq = rows.row;
@@ -151,12 +155,14 @@ pub fn assemble(
     rows.cones.push(SupportedConeT::ZeroConeT(n_eq));
     rows.cones.push(SupportedConeT::NonnegativeConeT(n_nn));
     cone_rows(&mut rows, p, lay);
+    rows.finish();
     Data {
         trip: rows.trip,
         b: rows.b,
         cones: rows.cones,
         nrows: rows.row,
         inner_row,
+        groups: rows.groups,
     }
 }
 
@@ -166,6 +172,54 @@ struct Rows {
     b: Vec<f64>,
     row: usize,
     cones: Vec<SupportedConeT<f64>>,
+    groups: Vec<Group>,
+}
+
+impl Rows {
+    /// The rows from here on, up to the next mark, are `block`'s rows of period `k`.
+    fn mark(&mut self, block: Block, k: usize) {
+        if let Some(g) = self.groups.last_mut() {
+            g.len = self.row - g.start;
+        }
+        self.groups.push(Group {
+            block,
+            k,
+            start: self.row,
+            len: 0,
+        });
+    }
+
+    fn finish(&mut self) {
+        if let Some(g) = self.groups.last_mut() {
+            g.len = self.row - g.start;
+        }
+    }
+}
+
+/// The kinds of rows of the subproblem, in assembly order; each has one group of rows per
+/// period (`k` as its constraints index it: the dynamics and inputs from 0, the states from 1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Block {
+    Dynamics,
+    TrustU,
+    TrustX,
+    SignW,
+    SignS,
+    Corridor,
+    Inner,
+    Sigma,
+    Input,
+    Link,
+    Terminal,
+}
+
+/// The rows `start..start + len` are `block`'s of period `k`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Group {
+    pub block: Block,
+    pub k: usize,
+    pub start: usize,
+    pub len: usize,
 }
 
 /// 1. Zero cone: the linearized dynamics `x_{k+1} = A_k x_k + B_k u_k + c_k + s⁺_k − s⁻_k`.
@@ -173,6 +227,7 @@ fn dynamics_rows(rows: &mut Rows, p: &Problem, lay: &Layout, lin: &[Lin]) {
     let n = lay.n;
     // 1. dynamics
     for k in 0..n {
+        rows.mark(Block::Dynamics, k);
         let l = &lin[k];
         for r in 0..2 {
             rows.trip.push((rows.row, lay.x(k + 1, r), 1.0));
@@ -204,6 +259,7 @@ fn trust_region_rows(
     let n = lay.n;
     // 2. nonnegative orthant
     for k in 0..n {
+        rows.mark(Block::TrustU, k);
         for c in 0..2 {
             rows.trip.push((rows.row, lay.u(k, c), 1.0));
             rows.b.push(ubar[k][c] + du);
@@ -214,6 +270,7 @@ fn trust_region_rows(
         }
     }
     for k in 1..=n {
+        rows.mark(Block::TrustX, k);
         for c in 0..2 {
             rows.trip.push((rows.row, lay.x(k, c), 1.0));
             rows.trip.push((rows.row, lay.w(k - 1), -1.0));
@@ -231,11 +288,13 @@ fn trust_region_rows(
 fn sign_rows(rows: &mut Rows, lay: &Layout) {
     let n = lay.n;
     for k in 0..n {
+        rows.mark(Block::SignW, k);
         rows.trip.push((rows.row, lay.w(k), -1.0));
         rows.b.push(0.0);
         rows.row += 1;
     }
     for k in 0..n {
+        rows.mark(Block::SignS, k);
         for c in 0..2 {
             rows.trip.push((rows.row, lay.sp(k, c), -1.0));
             rows.b.push(0.0);
@@ -251,6 +310,7 @@ fn sign_rows(rows: &mut Rows, lay: &Layout) {
 fn corridor_rows(rows: &mut Rows, p: &Problem, lay: &Layout) {
     let n = lay.n;
     for k in 1..=n {
+        rows.mark(Block::Corridor, k);
         for hp in &p.corridor.halfplanes {
             rows.trip.push((rows.row, lay.x(k, 0), hp.a[0]));
             rows.trip.push((rows.row, lay.x(k, 1), hp.a[1]));
@@ -265,6 +325,7 @@ fn inner_rows(rows: &mut Rows, p: &Problem, lay: &Layout, lin: &[Lin]) {
     let n = lay.n;
     if lay.mid {
         for k in 0..n {
+            rows.mark(Block::Inner, k);
             let l = &lin[k];
             for (am, bm, cm) in l.inner.iter().take(lay.inner) {
                 for hp in &p.corridor.halfplanes {
@@ -293,6 +354,7 @@ fn inner_rows(rows: &mut Rows, p: &Problem, lay: &Layout, lin: &[Lin]) {
             }
         }
         for k in 0..n {
+            rows.mark(Block::Sigma, k);
             rows.trip.push((rows.row, lay.sig(k), -1.0));
             rows.b.push(0.0);
             rows.row += 1;
@@ -304,6 +366,7 @@ fn inner_rows(rows: &mut Rows, p: &Problem, lay: &Layout, lin: &[Lin]) {
 fn cone_rows(rows: &mut Rows, p: &Problem, lay: &Layout) {
     let n = lay.n;
     for k in 0..n {
+        rows.mark(Block::Input, k);
         rows.b.push(p.umax);
         for c in 0..2 {
             rows.trip.push((rows.row + 1 + c, lay.u(k, c), -1.0));
@@ -313,6 +376,7 @@ fn cone_rows(rows: &mut Rows, p: &Problem, lay: &Layout) {
         rows.cones.push(SupportedConeT::SecondOrderConeT(3));
     }
     for k in 1..=n {
+        rows.mark(Block::Link, k);
         for l in lay.links.iter().filter_map(|&i| p.links.get(i)) {
             let xj = p.nbr_pos[l.slot];
             rows.b.push(p.link_radius(l.radius));
@@ -324,6 +388,7 @@ fn cone_rows(rows: &mut Rows, p: &Problem, lay: &Layout) {
             rows.cones.push(SupportedConeT::SecondOrderConeT(3));
         }
     }
+    rows.mark(Block::Terminal, n);
     rows.b.push(p.terminal_radius());
     for c in 0..2 {
         rows.trip.push((rows.row + 1 + c, lay.x(n, c), -1.0));
@@ -561,8 +626,61 @@ pub struct Socp {
     pattern: Option<Pattern>,
     /// Subproblems solved by the structured method, and by clarabel.
     pub counts: SolveCounts,
-    /// The structured method's last solution `(x, z)`, the next subproblem's start.
+    /// The structured method's last solution `(x, z)`, the next subproblem's start, and the
+    /// row groups of its subproblem.
     last: Option<(Vec<f64>, Vec<f64>)>,
+    last_groups: Vec<Group>,
+    /// The previous sample's solution, the first subproblem's start when no subproblem of
+    /// this run has been solved yet.
+    carried: Option<Carry>,
+}
+
+/// A structured solution kept for the next sample of the closed loop, with the layout and
+/// row groups of its subproblem (the shift initialization of real-time NMPC, applied to the
+/// interior-point method's primal and dual point).
+#[derive(Clone, Debug)]
+pub struct Carry {
+    lay: Layout,
+    groups: Vec<Group>,
+    x: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl Carry {
+    /// The point shifted by one period into the subproblem of layout `lay` and row groups
+    /// `groups`: period `k` takes the carried period `k + 1`, variable by variable and row
+    /// group by row group. `None` unless `lay` is the carried layout one period shorter with
+    /// the same links and checks, and every row group has a counterpart of the same size.
+    pub fn shifted(&self, lay: &Layout, groups: &[Group]) -> Option<(Vec<f64>, Vec<f64>)> {
+        let old = &self.lay;
+        if lay.n + 1 != old.n || lay.links != old.links || lay.inner != old.inner {
+            return None;
+        }
+        let mut x = vec![0.0; lay.nvar];
+        for k in 0..lay.n {
+            for c in 0..2 {
+                x[lay.u(k, c)] = self.x[old.u(k + 1, c)];
+                x[lay.sp(k, c)] = self.x[old.sp(k + 1, c)];
+                x[lay.sn(k, c)] = self.x[old.sn(k + 1, c)];
+                x[lay.x(k + 1, c)] = self.x[old.x(k + 2, c)];
+            }
+            if lay.mid {
+                x[lay.sig(k)] = self.x[old.sig(k + 1)];
+            }
+            x[lay.w(k)] = self.x[old.w(k + 1)];
+        }
+        let by_key: HashMap<(Block, usize), &Group> =
+            self.groups.iter().map(|g| ((g.block, g.k), g)).collect();
+        let mut z = Vec::with_capacity(self.z.len());
+        for g in groups {
+            let o = by_key.get(&(g.block, g.k + 1))?;
+            if o.len != g.len || z.len() != g.start {
+                return None;
+            }
+            z.extend_from_slice(self.z.get(o.start..o.start + o.len)?);
+        }
+        Some((x, z))
+    }
 }
 
 /// How many subproblems each solver took (the structured method's fallbacks included in
@@ -596,7 +714,26 @@ impl Socp {
             pattern: None,
             counts: SolveCounts::default(),
             last: None,
+            last_groups: Vec::new(),
+            carried: None,
         }
+    }
+
+    /// The first subproblem starts from `c` shifted by one period (when the layouts
+    /// correspond; otherwise as without it).
+    pub fn start_from(&mut self, c: Carry) {
+        self.carried = Some(c);
+    }
+
+    /// The last structured solution, for the next sample ([`Socp::start_from`]).
+    pub fn carry(&self, lay: &Layout) -> Option<Carry> {
+        let (x, z) = self.last.as_ref()?;
+        Some(Carry {
+            lay: lay.clone(),
+            groups: self.last_groups.clone(),
+            x: x.clone(),
+            z: z.clone(),
+        })
     }
 
     /// The values of `trip` in the CSC order of the set-up's pattern, if `trip` has the same
@@ -682,10 +819,18 @@ impl Socp {
             tol_gap: p.solver.tol_gap,
             max_iter: p.solver.max_iter.min(50),
         };
-        let warm = self.last.as_ref().map(|(x, z)| ipm::Warm { x, z });
+        let shifted = match (&self.last, self.carried.take()) {
+            (None, Some(c)) => c.shifted(lay, &data.groups),
+            _ => None,
+        };
+        let warm = match (&self.last, &shifted) {
+            (Some((x, z)), _) | (None, Some((x, z))) => Some(ipm::Warm { x, z }),
+            (None, None) => None,
+        };
         match ipm::solve(&qp, &stages(lay), set, warm) {
             ipm::Outcome::Solved { x, z, iterations } => {
                 self.last = Some((x.clone(), z.clone()));
+                self.last_groups.clone_from(&data.groups);
                 Some((x, z, iterations))
             }
             ipm::Outcome::Unstructured(_) | ipm::Outcome::Stopped(_) => None,

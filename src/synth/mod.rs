@@ -84,6 +84,11 @@ pub struct Timings {
     pub search: f64,
     pub validation: f64,
     pub total: f64,
+    /// The closed-loop validation's MPC solves (one per agent and sample): how many, and the
+    /// median and 95th percentile of their wall-clock times in seconds (NaN without solves).
+    pub mpc_solves: usize,
+    pub mpc_median: f64,
+    pub mpc_p95: f64,
 }
 
 /// A blocked transition after a failed validation, with why.
@@ -189,6 +194,14 @@ pub fn synth(model: &Model, opts: &SynthOptions, progress: &dyn Progress) -> Syn
     let outcome = rounds.run(&mut abs, &mut cache);
     timings.search = rounds.t_search;
     timings.validation = rounds.t_valid;
+    let solves = controller.solve_times();
+    let pct = |q: usize| {
+        solves
+            .get(solves.len() * q / 100)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
+    (timings.mpc_solves, timings.mpc_median, timings.mpc_p95) = (solves.len(), pct(50), pct(95));
     timings.total = t_start.elapsed().as_secs_f64();
     SynthResult {
         outcome,

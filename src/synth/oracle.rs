@@ -341,13 +341,16 @@ pub struct RocpController<'m> {
     compiled: &'m [Compiled],
     warm: Vec<Mutex<Option<Warm>>>,
     oracle: Option<&'m RocpOracle<'m>>,
+    /// The wall-clock time of every ROCP solve, in seconds (for `--timings`).
+    solve_times: Mutex<Vec<f64>>,
 }
 
-/// An agent's last solution: inputs, predicted states, the SCP's final slack weight.
+/// An agent's last solution: inputs, predicted states, the SCP's final slack weight and its
+/// last SOCP's primal-dual point.
 struct Warm {
     inputs: Vec<[f64; 2]>,
     states: Vec<[f64; 2]>,
-    lambda: Option<f64>,
+    next: rocp::Next,
 }
 
 impl<'m> RocpController<'m> {
@@ -357,7 +360,19 @@ impl<'m> RocpController<'m> {
             compiled,
             warm: model.agents.iter().map(|_| Mutex::new(None)).collect(),
             oracle: None,
+            solve_times: Mutex::new(Vec::new()),
         }
+    }
+
+    /// The wall-clock times of the ROCP solves so far, in seconds, ascending.
+    pub fn solve_times(&self) -> Vec<f64> {
+        let mut t = self
+            .solve_times
+            .lock()
+            .map(|t| t.clone())
+            .unwrap_or_default();
+        t.sort_by(f64::total_cmp);
+        t
     }
 
     /// The first sample of each transition starts from `oracle`'s solution of it.
@@ -421,6 +436,7 @@ impl Controller for RocpController<'_> {
                 states: pl.states.get(1..),
                 lambda: None,
                 real_time: true,
+                carry: None,
             }),
             None => warm
                 .as_ref()
@@ -428,18 +444,23 @@ impl Controller for RocpController<'_> {
                 .map(|w| rocp::Warm {
                     inputs: &w.inputs[1..],
                     states: w.states.get(2..),
-                    lambda: w.lambda,
+                    lambda: w.next.lambda,
                     real_time: true,
+                    carry: w.next.carry.as_ref(),
                 }),
         };
-        let (outcome, lambda) = rocp::solve_warm(&p, f, warm_start);
+        let t0 = std::time::Instant::now();
+        let (outcome, next) = rocp::solve_warm(&p, f, warm_start);
+        if let Ok(mut t) = self.solve_times.lock() {
+            t.push(t0.elapsed().as_secs_f64());
+        }
         match outcome {
             Outcome::Feasible(sol) => {
                 let u = sol.inputs.first().copied().ok_or("empty ROCP solution")?;
                 *warm = Some(Warm {
                     inputs: sol.inputs,
                     states: sol.states,
-                    lambda,
+                    next,
                 });
                 Ok(u)
             }
