@@ -140,7 +140,6 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Solves the cone QP `qp` with the stage structure `st`.
 /// How far a warm start's slacks and duals are pushed into the cone. Measured on the
 /// subproblems of `benches/rocp.rs` (mean interior-point iterations at N = 12 / 24, 13.4 / 14.1
 /// from the cold start): 1e-3: 13.6 / –, 1e-2: 11.4 / –, 0.1: 10.9 / –, 0.3: 10.9 / 10.6,
@@ -154,6 +153,7 @@ pub struct Warm<'a> {
     pub z: &'a [f64],
 }
 
+/// Solves the cone QP `qp` with the stage structure `st`, from `warm` if given.
 pub fn solve(qp: &Qp, st: &Stages, set: Settings, warm: Option<Warm>) -> Outcome {
     let st = match Structure::new(qp, st) {
         Ok(s) => s,
