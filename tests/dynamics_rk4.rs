@@ -149,3 +149,51 @@ fn inconsistent_team_leaves_state_unchanged() {
     rk4_team(&refs, &[vec![0, 5]], &mut xs, &[[0.0, 0.0]], 0.1);
     assert_eq!(xs, [[1.0, 2.0]]);
 }
+
+#[test]
+fn the_state_only_rk4_step_equals_the_state_of_the_step_with_sensitivities_to_the_bit() {
+    // The SCP's rollouts use `rk4_state` in place of `rk4_step(..).x`: the same answers must
+    // come out, to the last bit, for the dynamics of every bundled spec.
+    use mitlc::rocp::discretize::{rk4_state, rk4_step};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
+    let mut checked = 0;
+    let mut entries: Vec<_> = std::fs::read_dir(dir).expect("specs").flatten().collect();
+    entries.sort_by_key(|e| e.path());
+    for e in entries {
+        let src = std::fs::read_to_string(e.path()).expect("spec");
+        let Some(model) = mitlc::check::check(&src).model else {
+            continue;
+        };
+        for ag in &model.agents {
+            let f = Compiled::try_new(&ag.dynamics.coupling, ag.neighbours.len()).expect("tape");
+            for i in 0..20 {
+                let t = f64::from(i);
+                let x = [ag.start[0] + 0.37 * t.sin(), ag.start[1] - 0.21 * t];
+                let u = [
+                    ag.umax * (0.3 * t).cos() / 2.0,
+                    -ag.umax * (0.7 * t).sin() / 3.0,
+                ];
+                let nbrs: Vec<[f64; 2]> = ag
+                    .neighbours
+                    .iter()
+                    .map(|&j| {
+                        let s = model.agents[j].start;
+                        [s[0] + 0.1 * t, s[1] - 0.05 * t]
+                    })
+                    .collect();
+                for (h, sub) in [(0.25, 4), (0.125, 3), (0.5, 8)] {
+                    let a = rk4_state(&f, &nbrs, x, u, h, sub);
+                    let b = rk4_step(&f, &nbrs, x, u, h, sub).x;
+                    assert_eq!(
+                        a.map(f64::to_bits),
+                        b.map(f64::to_bits),
+                        "{} at {x:?}, u {u:?}, h {h}: {a:?} vs {b:?}",
+                        ag.name
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 600, "only {checked} steps");
+}

@@ -189,6 +189,36 @@ pub fn rk4_step(
     }
 }
 
+/// The state of [`rk4_step`] alone, without its sensitivities: the same substeps with the
+/// same operations on the same values (a coupling's `eval` computes the value part of its
+/// `eval_jacobian_x`), so the same result to the bit, at a fraction of the cost.
+pub fn rk4_state(
+    f: &dyn Coupling,
+    nbrs: &[[f64; 2]],
+    x0: [f64; 2],
+    u: [f64; 2],
+    h: f64,
+    substeps: u32,
+) -> [f64; 2] {
+    let s = even_substeps(substeps);
+    let dt = h / f64::from(s);
+    let g = |x: [f64; 2]| {
+        let v = f.eval(x, nbrs);
+        [v[0] + u[0], v[1] + u[1]]
+    };
+    let mut x = x0;
+    for _ in 0..s {
+        let k1 = g(x);
+        let k2 = g(axpy_v(x, dt / 2.0, k1));
+        let k3 = g(axpy_v(x, dt / 2.0, k2));
+        let k4 = g(axpy_v(x, dt, k3));
+        for c in 0..2 {
+            x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+        }
+    }
+    x
+}
+
 /// RK4 state-only step of `ẋ = f(x, nbrs(t)) + u` over `dt` from time `t`, neighbours given as a
 /// function of time (used by the closed-loop simulation).
 pub fn rk4_plain(

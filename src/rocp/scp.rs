@@ -1,7 +1,9 @@
 //! Sequential convex programming for the ROCP (docs/semantics.md §6), its outcome, and the
 //! identification of the binding constraint when it is infeasible.
 
-use super::discretize::{offset, rk4_step, AffineMap, Discretization, Lin, Step, INNER, M2};
+use super::discretize::{
+    offset, rk4_state, rk4_step, AffineMap, Discretization, Lin, Step, INNER, M2,
+};
 use super::hessian::{lagrangian_hessian, Weights};
 use super::problem::Problem;
 use super::socp::{
@@ -195,13 +197,24 @@ impl<'a> Discrete<'a> {
         }
     }
 
+    /// The state after one period, as [`Discrete::step`] gives it, without the sensitivities.
+    fn advance(&self, x: [f64; 2], u: [f64; 2]) -> [f64; 2] {
+        match (&self.affine, self.p.discretization) {
+            (Some(m), _) => m.step(x, u).x,
+            (None, Discretization::Rk4 { substeps }) => {
+                rk4_state(self.f, &self.p.nbr_pos, x, u, self.p.h, substeps)
+            }
+            (None, Discretization::Affine) => rk4_state(self.f, &self.p.nbr_pos, x, u, self.p.h, 4),
+        }
+    }
+
     /// States `x_0..x_N` from `x0` under `us`.
     pub(crate) fn rollout(&self, us: &[[f64; 2]]) -> Vec<[f64; 2]> {
         let mut xs = Vec::with_capacity(us.len() + 1);
         let mut x = self.p.x0;
         xs.push(x);
         for u in us {
-            x = self.step(x, *u).x;
+            x = self.advance(x, *u);
             xs.push(x);
         }
         xs
