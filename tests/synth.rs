@@ -171,3 +171,58 @@ fn a_deadline_unreachable_on_the_geometry_is_explained_with_its_numbers() {
     );
     insta::assert_snapshot!(stderr);
 }
+
+#[test]
+fn timings_count_one_mpc_solve_per_agent_and_simulated_sample() {
+    // `--timings` reports the validation's MPC solves: one per agent at every sample the
+    // validation simulates, which the JSON result gives as each agent's trajectory (ten
+    // integration steps per sample here). stdout is the same with and without `--timings`.
+    let with = mitlc(
+        &[
+            "synth",
+            "specs/paper_example.mitlsys",
+            "--format",
+            "json",
+            "--timings",
+        ],
+        None,
+    );
+    let without = mitlc(
+        &["synth", "specs/paper_example.mitlsys", "--format", "json"],
+        None,
+    );
+    assert_eq!(with.stdout, without.stdout);
+    let v: serde_json::Value = serde_json::from_slice(&with.stdout).expect("json");
+    let r = &v["result"];
+    // The sampling period is printed exactly, as a decimal string.
+    let h: f64 = r["sample"]
+        .as_str()
+        .and_then(|t| t.parse().ok())
+        .expect("sample");
+    let per_sample = h / r["validation"]["integration_step"].as_f64().expect("step");
+    let samples: f64 = r["agents"]
+        .as_array()
+        .expect("agents")
+        .iter()
+        .map(|a| (a["trajectory"].as_array().expect("trajectory").len() - 1) as f64 / per_sample)
+        .sum();
+    let err = String::from_utf8_lossy(&with.stderr);
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("mpc: "))
+        .unwrap_or_else(|| panic!("no mpc line: {err}"));
+    let count: f64 = line
+        .trim_start_matches("mpc: ")
+        .split(' ')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .expect("a count");
+    assert!(
+        samples > 0.0 && count == samples.round(),
+        "{line}: {samples} samples"
+    );
+    assert!(
+        line.contains(" median ") && line.contains(" p95 "),
+        "{line}"
+    );
+}

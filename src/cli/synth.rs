@@ -37,7 +37,8 @@ pub struct Args {
     /// No progress display.
     #[arg(long, short)]
     pub quiet: bool,
-    /// Print the wall-clock time of each stage on stderr (not deterministic).
+    /// Print the wall-clock time of each stage, the run's counts and the validation's MPC
+    /// solve times (count, median, p95) on stderr (not deterministic).
     #[arg(long)]
     pub timings: bool,
     /// Override `limits { max_states }` (a whole number from 1).
