@@ -633,6 +633,9 @@ pub struct Socp {
     /// The previous sample's solution, the first subproblem's start when no subproblem of
     /// this run has been solved yet.
     carried: Option<Carry>,
+    /// The structured method's arrangement of the last subproblem (the next one, of the same
+    /// pattern, refreshes it).
+    ipm_cache: ipm::Cache,
 }
 
 /// A structured solution kept for the next sample of the closed loop, with the layout and
@@ -716,6 +719,7 @@ impl Socp {
             last: None,
             last_groups: Vec::new(),
             carried: None,
+            ipm_cache: ipm::Cache::default(),
         }
     }
 
@@ -827,7 +831,7 @@ impl Socp {
             (Some((x, z)), _) | (None, Some((x, z))) => Some(ipm::Warm { x, z }),
             (None, None) => None,
         };
-        match ipm::solve(&qp, &stages(lay), set, warm) {
+        match ipm::solve_cached(&qp, &stages(lay), set, warm, &mut self.ipm_cache) {
             ipm::Outcome::Solved { x, z, iterations } => {
                 self.last = Some((x.clone(), z.clone()));
                 self.last_groups.clone_from(&data.groups);

@@ -5,7 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 /// `K = ℝ₊^{n_nn} × Q^{socs[0]} × …`, over the vector of inequality rows.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Cones {
     pub n_nn: usize,
     pub socs: Vec<usize>,

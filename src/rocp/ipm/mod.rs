@@ -46,6 +46,7 @@ pub struct Qp<'a> {
 
 /// The stage of every variable: `of[v] = (stage, local index)`, with the state first in each
 /// stage (`nx[k]` variables) and `nz[k]` variables in all.
+#[derive(Debug, PartialEq)]
 pub struct Stages {
     pub of: Vec<(usize, usize)>,
     pub nx: Vec<usize>,
@@ -155,19 +156,59 @@ pub struct Warm<'a> {
 
 /// Solves the cone QP `qp` with the stage structure `st`, from `warm` if given.
 pub fn solve(qp: &Qp, st: &Stages, set: Settings, warm: Option<Warm>) -> Outcome {
-    let st = match Structure::new(qp, st) {
-        Ok(s) => s,
-        Err(why) => return Outcome::Unstructured(why),
+    solve_cached(qp, st, set, warm, &mut Cache::default())
+}
+
+/// The arrangement of the last problem solved, kept for the next one: successive SCP
+/// subproblems differ in their values only, and the arrangement is then refreshed, not
+/// rebuilt ([`solve_cached`]).
+#[derive(Default)]
+pub struct Cache {
+    structure: Option<Structure>,
+    riccati: Option<Riccati>,
+}
+
+/// [`solve`], reusing the arrangement in `cache` when `qp` has the pattern of the problem it
+/// was made for (the result is the same to the bit), and leaving this problem's there.
+pub fn solve_cached(
+    qp: &Qp,
+    st: &Stages,
+    set: Settings,
+    warm: Option<Warm>,
+    cache: &mut Cache,
+) -> Outcome {
+    let refreshed = match cache.structure.as_mut().and_then(|s| s.refresh(qp, st)) {
+        Some(Err(why)) => return Outcome::Unstructured(why),
+        Some(Ok(())) => cache.structure.take(),
+        None => None,
     };
-    let ric = Riccati::new(&st);
+    let (structure, ric) = match refreshed {
+        Some(s) => {
+            let ric = cache.riccati.take().unwrap_or_else(|| Riccati::new(&s));
+            (s, ric)
+        }
+        None => match Structure::new(qp, st) {
+            Ok(s) => {
+                let ric = Riccati::new(&s);
+                (s, ric)
+            }
+            Err(why) => {
+                cache.structure = None;
+                return Outcome::Unstructured(why);
+            }
+        },
+    };
     let mut solver = Solver {
         qp,
-        st,
+        st: structure,
         ric,
         h: &qp.b[qp.n_eq..],
         beq: &qp.b[..qp.n_eq],
     };
-    solver.run(set, warm)
+    let out = solver.run(set, warm);
+    cache.structure = Some(solver.st);
+    cache.riccati = Some(solver.ric);
+    out
 }
 
 impl Solver<'_> {

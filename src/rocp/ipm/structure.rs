@@ -8,6 +8,7 @@ use super::{Qp, Stages};
 pub const MAXZ: usize = 16;
 
 /// The problem arranged by stage.
+#[derive(Debug, PartialEq)]
 pub struct Structure {
     pub nst: usize,
     pub nx: Vec<usize>,
@@ -48,6 +49,15 @@ pub struct Structure {
     pub ecol: Vec<usize>,
     pub eval: Vec<f64>,
     pub cones: Cones,
+    /// What [`Structure::refresh`] needs: the pattern of `A` it was built from, the stages
+    /// (original and renumbered), the original index of every renumbered variable, and the
+    /// entry of `A` behind every equality and inequality CSR entry.
+    a_rc: Vec<(usize, usize)>,
+    st_of: Vec<(usize, usize)>,
+    sst: Stages,
+    vars: Vec<usize>,
+    eperm: Vec<usize>,
+    rperm: Vec<usize>,
 }
 
 /// Prefix sums of `sizes`, starting at 0 (`sizes.len() + 1` entries).
@@ -61,29 +71,39 @@ pub fn offsets(sizes: impl Iterator<Item = usize>) -> Vec<usize> {
     out
 }
 
-/// Rows as CSR `(ptr, col, val)` from `(row, col, val)` entries of rows `0..nrows`.
-fn csr(nrows: usize, a: &[(usize, usize, f64)]) -> Option<(Vec<usize>, Vec<usize>, Vec<f64>)> {
+/// Rows as CSR `(ptr, col, val, from)` from the entries `a[i]` (`(row, col, val)`, rows
+/// `row − first` in `0..nrows`) for `i` in `take`: `from[e]` is the `i` behind CSR entry `e`.
+fn csr(nrows: usize, first: usize, a: &[(usize, usize, f64)], take: &[usize]) -> Option<Csr> {
     let mut ptr = vec![0usize; nrows + 1];
-    for &(r, _, _) in a {
+    for &i in take {
+        let r = a.get(i)?.0.checked_sub(first)?;
         *ptr.get_mut(r + 1)? += 1;
     }
     for r in 0..nrows {
         ptr[r + 1] += ptr[r];
     }
     let mut fill = ptr.clone();
-    let (mut col, mut val) = (vec![0; a.len()], vec![0.0; a.len()]);
-    for &(r, c, v) in a {
-        col[fill[r]] = c;
-        val[fill[r]] = v;
-        fill[r] += 1;
+    let n = take.len();
+    let (mut col, mut val, mut from) = (vec![0; n], vec![0.0; n], vec![0; n]);
+    for &i in take {
+        let (r, c, v) = a[i];
+        let e = fill[r - first];
+        col[e] = c;
+        val[e] = v;
+        from[e] = i;
+        fill[r - first] += 1;
     }
-    Some((ptr, col, val))
+    Some((ptr, col, val, from))
 }
+
+/// CSR rows: `(ptr, col, val, from)` of [`csr`].
+type Csr = (Vec<usize>, Vec<usize>, Vec<f64>, Vec<usize>);
 
 /// The dynamics by stage: `(f, foff, eq, xoff)` of [`Structure`].
 type Dynamics = (Vec<f64>, Vec<usize>, Vec<usize>, Vec<usize>);
 
-/// The inequality rows: `(rstage, rptr, rloc, rcol, rval, pptr, pairs)` of [`Structure`].
+/// The inequality rows: `(rstage, rptr, rloc, rcol, rval, pptr, pairs)` of [`Structure`], and
+/// the entry of `A` behind every entry.
 type Rows = (
     Vec<usize>,
     Vec<usize>,
@@ -92,6 +112,7 @@ type Rows = (
     Vec<f64>,
     Vec<usize>,
     Vec<(usize, f64)>,
+    Vec<usize>,
 );
 
 /// Whether the dimensions of `qp` and `st` agree (and every stage fits [`MAXZ`]).
@@ -209,12 +230,8 @@ fn dynamics(
 /// entries of their rank-one terms.
 fn inequality_rows(qp: &Qp, st: &Stages, hoff: &[usize]) -> Result<Rows, &'static str> {
     let m = qp.b.len() - qp.n_eq;
-    let ineq: Vec<(usize, usize, f64)> =
-        qp.a.iter()
-            .filter(|t| t.0 >= qp.n_eq)
-            .map(|&(r, c, v)| (r - qp.n_eq, c, v))
-            .collect();
-    let (rptr, rcol, rval) = csr(m, &ineq).ok_or("row index")?;
+    let take: Vec<usize> = (0..qp.a.len()).filter(|&i| qp.a[i].0 >= qp.n_eq).collect();
+    let (rptr, rcol, rval, rperm) = csr(m, qp.n_eq, qp.a, &take).ok_or("row index")?;
     let rloc = rcol.iter().map(|&c| st.of[c].1).collect();
     let mut rstage = Vec::with_capacity(m);
     for w in rptr.windows(2) {
@@ -238,8 +255,9 @@ fn inequality_rows(qp: &Qp, st: &Stages, hoff: &[usize]) -> Result<Rows, &'stati
     for k in rstage.iter_mut().filter(|k| **k == usize::MAX) {
         *k = 0;
     }
-    let mut pptr = vec![0];
-    let mut pairs = Vec::new();
+    let mut pptr = Vec::with_capacity(m + 1);
+    pptr.push(0);
+    let mut pairs = Vec::with_capacity(rptr.windows(2).map(|w| (w[1] - w[0]).pow(2)).sum());
     for (w, &k) in rptr.windows(2).zip(&rstage) {
         let (n, off) = (st.nz[k], hoff[k]);
         for a in w[0]..w[1] {
@@ -252,7 +270,7 @@ fn inequality_rows(qp: &Qp, st: &Stages, hoff: &[usize]) -> Result<Rows, &'stati
         }
         pptr.push(pairs.len());
     }
-    Ok((rstage, rptr, rloc, rcol, rval, pptr, pairs))
+    Ok((rstage, rptr, rloc, rcol, rval, pptr, pairs, rperm))
 }
 
 impl Structure {
@@ -285,11 +303,11 @@ impl Structure {
             socs: qp.socs,
         };
         let (h, hoff) = p_blocks(&sqp, &sst)?;
-        let eq_entries: Vec<(usize, usize, f64)> =
-            a.iter().filter(|t| t.0 < qp.n_eq).copied().collect();
-        let (eptr, ecol, eval) = csr(qp.n_eq, &eq_entries).ok_or("row index")?;
+        let take: Vec<usize> = (0..a.len()).filter(|&i| a[i].0 < qp.n_eq).collect();
+        let (eptr, ecol, eval, eperm) = csr(qp.n_eq, 0, &a, &take).ok_or("row index")?;
         let (f, foff, eq, xoff) = dynamics(&sst, &eptr, &ecol, &eval)?;
-        let (rstage, rptr, rloc, rcol, rval, pptr, pairs) = inequality_rows(&sqp, &sst, &hoff)?;
+        let (rstage, rptr, rloc, rcol, rval, pptr, pairs, rperm) =
+            inequality_rows(&sqp, &sst, &hoff)?;
         let mut rrow = vec![0; rcol.len()];
         for (i, w) in rptr.windows(2).enumerate() {
             rrow[w[0]..w[1]].fill(i);
@@ -323,7 +341,65 @@ impl Structure {
                 n_nn: qp.n_nn,
                 socs: qp.socs.to_vec(),
             },
+            a_rc: qp.a.iter().map(|t| (t.0, t.1)).collect(),
+            st_of: st.of.clone(),
+            sst,
+            vars,
+            eperm,
+            rperm,
         })
+    }
+
+    /// Takes the values of `qp` when it has the pattern of `A`, the stages and the cones this
+    /// structure was built from (`None` otherwise): the result is then the structure
+    /// [`Structure::new`] would build from `qp`, to the bit, for a fraction of its work.
+    /// `P` may have another pattern (its blocks are rebuilt).
+    pub fn refresh(&mut self, qp: &Qp, st: &Stages) -> Option<Result<(), &'static str>> {
+        let same = qp.nvar == self.pos.len()
+            && qp.n_eq == self.eptr.len() - 1
+            && qp.b.len() == qp.n_eq + self.rptr.len() - 1
+            && qp.n_nn == self.cones.n_nn
+            && qp.socs == self.cones.socs.as_slice()
+            && qp.q.len() == qp.nvar
+            && st.of == self.st_of
+            && st.nx == self.nx
+            && st.nz == self.nz
+            && qp.a.len() == self.a_rc.len()
+            && qp.a.iter().zip(&self.a_rc).all(|(t, rc)| (t.0, t.1) == *rc)
+            && qp.p.iter().all(|&(r, c, _)| r < qp.nvar && c < qp.nvar);
+        same.then(|| self.refill(qp, st))
+    }
+
+    /// The values of [`Structure::refresh`].
+    fn refill(&mut self, qp: &Qp, st: &Stages) -> Result<(), &'static str> {
+        let pos = &self.pos;
+        self.p.clear();
+        self.p.extend(
+            qp.p.iter()
+                .map(|&(r, c, v)| (pos[r].min(pos[c]), pos[r].max(pos[c]), v)),
+        );
+        for (q, &v) in self.q.iter_mut().zip(&self.vars) {
+            *q = qp.q[v];
+        }
+        // The original numbering reaches the same stage blocks in the same order.
+        self.h = p_blocks(qp, st)?.0;
+        for (val, &i) in self.eval.iter_mut().zip(&self.eperm) {
+            *val = qp.a[i].2;
+        }
+        self.f = dynamics(&self.sst, &self.eptr, &self.ecol, &self.eval)?.0;
+        for (val, &i) in self.rval.iter_mut().zip(&self.rperm) {
+            *val = qp.a[i].2;
+        }
+        let mut at = 0;
+        for w in self.rptr.windows(2) {
+            for a in w[0]..w[1] {
+                for b in w[0]..w[1] {
+                    self.pairs[at].1 = self.rval[a] * self.rval[b];
+                    at += 1;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// `out = G x` (the inequality rows).
@@ -352,5 +428,101 @@ impl Structure {
             }
             *o = v;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type Triplets = Vec<(usize, usize, f64)>;
+    /// `P`, `A` (triplets), `q`, `b` and the stages.
+    type Data = (Triplets, Triplets, Vec<f64>, Vec<f64>, Stages);
+
+    /// A stage-structured QP of three stages (states of two, inputs of two), its values
+    /// drawn from `seed`: dynamics `x_{k+1} = F_k z_k`, a box row and a three-row cone per
+    /// stage, and `P` diagonal (or with one coupling inside each stage when `coupled`).
+    fn qp_data(seed: u64, coupled: bool) -> Data {
+        let mut state = seed;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        // Stage k holds x_k (k ≥ 1, 2 variables) and u_k (k < 2, 2 variables).
+        let (nx, nz) = (vec![0, 2, 2], vec![2, 4, 2]);
+        let voff = offsets(nz.iter().copied());
+        let of: Vec<(usize, usize)> = (0..3)
+            .flat_map(|k| (0..nz[k]).map(move |i| (k, i)))
+            .collect();
+        let var = |k: usize, i: usize| voff[k] + i;
+        let mut a = Vec::new();
+        let mut row = 0;
+        for (k, &nzk) in nz.iter().enumerate().take(2) {
+            for r in 0..2 {
+                a.push((row, var(k + 1, r), 1.0));
+                for i in 0..nzk {
+                    a.push((row, var(k, i), rnd()));
+                }
+                row += 1;
+            }
+        }
+        for k in 0..3 {
+            a.push((row, var(k, 0), 1.0 + rnd()));
+            row += 1;
+        }
+        for k in 0..3 {
+            for r in 1..3 {
+                a.push((row + r, var(k, r - 1), -1.0 + 0.1 * rnd()));
+            }
+            row += 3;
+        }
+        let mut p: Vec<(usize, usize, f64)> = (0..8).map(|v| (v, v, 1.0 + rnd().abs())).collect();
+        if coupled {
+            p.push((var(1, 0), var(1, 2), 0.1 * rnd()));
+        }
+        let q = (0..8).map(|_| rnd()).collect();
+        let b = (0..row).map(|_| 1.0 + rnd().abs()).collect();
+        (p, a, q, b, Stages { of, nx, nz })
+    }
+
+    #[test]
+    fn a_refreshed_structure_is_the_structure_built_from_the_new_values() {
+        let socs = [3, 3, 3];
+        let (p1, a1, q1, b1, st) = qp_data(1, false);
+        let one = Qp {
+            nvar: 8,
+            p: &p1,
+            q: &q1,
+            a: &a1,
+            b: &b1,
+            n_eq: 4,
+            n_nn: 3,
+            socs: &socs,
+        };
+        for (seed, coupled) in [(2, false), (3, true)] {
+            let (p2, a2, q2, b2, st2) = qp_data(seed, coupled);
+            assert_eq!(st2, st);
+            let two = Qp {
+                nvar: 8,
+                p: &p2,
+                q: &q2,
+                a: &a2,
+                b: &b2,
+                n_eq: 4,
+                n_nn: 3,
+                socs: &socs,
+            };
+            let mut s = Structure::new(&one, &st).expect("structured");
+            assert_eq!(s.refresh(&two, &st), Some(Ok(())));
+            assert_eq!(s, Structure::new(&two, &st).expect("structured"));
+        }
+        // Another pattern of A is not refreshed.
+        let mut a3 = a1.clone();
+        a3.pop();
+        let three = Qp { a: &a3, ..one };
+        let mut s = Structure::new(&one, &st).expect("structured");
+        assert_eq!(s.refresh(&three, &st), None);
     }
 }
