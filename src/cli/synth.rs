@@ -291,12 +291,16 @@ fn print_timings(res: &synth::SynthResult, t_explain: f64) {
         "timings: tba {:.3} s, compile {:.3} s, search (with ROCPs) {:.3} s, validation {:.3} s, explanation {:.3} s, total {:.3} s",
         t.tba, t.compile, t.search, t.validation, t_explain, t.total + t_explain
     );
-    eprintln!(
-        "mpc: {} solves in the validation, median {:.3} ms, p95 {:.3} ms",
-        t.mpc_solves,
-        1e3 * t.mpc_median,
-        1e3 * t.mpc_p95
-    );
+    if t.mpc_solves == 0 {
+        eprintln!("mpc: no solves in the validation");
+    } else {
+        eprintln!(
+            "mpc: {} solves in the validation, median {:.3} ms, p95 {:.3} ms",
+            t.mpc_solves,
+            1e3 * t.mpc_median,
+            1e3 * t.mpc_p95
+        );
+    }
     let s = &res.stats;
     eprintln!(
         "counts: {} ROCPs solved, {} cache hits, {} blocked, {} solver failures, {} product states, {} rounds",

@@ -85,7 +85,8 @@ pub struct Timings {
     pub validation: f64,
     pub total: f64,
     /// The closed-loop validation's MPC solves (one per agent and sample): how many, and the
-    /// median and 95th percentile of their wall-clock times in seconds (NaN without solves).
+    /// median and 95th percentile of their wall-clock times in seconds (not meaningful
+    /// without solves).
     pub mpc_solves: usize,
     pub mpc_median: f64,
     pub mpc_p95: f64,
