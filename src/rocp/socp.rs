@@ -656,7 +656,11 @@ impl Carry {
     /// the same links and checks, and every row group has a counterpart of the same size.
     pub fn shifted(&self, lay: &Layout, groups: &[Group]) -> Option<(Vec<f64>, Vec<f64>)> {
         let old = &self.lay;
-        if lay.n + 1 != old.n || lay.links != old.links || lay.inner != old.inner {
+        if lay.n + 1 != old.n
+            || lay.links != old.links
+            || lay.inner != old.inner
+            || self.x.len() != old.nvar
+        {
             return None;
         }
         let mut x = vec![0.0; lay.nvar];

@@ -178,7 +178,10 @@ pub fn solve_cached(
     cache: &mut Cache,
 ) -> Outcome {
     let refreshed = match cache.structure.as_mut().and_then(|s| s.refresh(qp, st)) {
-        Some(Err(why)) => return Outcome::Unstructured(why),
+        Some(Err(why)) => {
+            cache.structure = None;
+            return Outcome::Unstructured(why);
+        }
         Some(Ok(())) => cache.structure.take(),
         None => None,
     };
