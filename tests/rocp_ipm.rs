@@ -36,58 +36,52 @@ fn objective(p: &Problem, lay: &Layout, z: &[f64], lambda: f64) -> f64 {
 fn the_structured_method_solves_every_subproblem_to_clarabels_optimum() {
     let model = paper_model(60.0);
     let mut checked = 0;
-    for i in 0..3 {
+    for (i, dir, mut p) in start_problems(&model, 0..3) {
         let ag = &model.agents[i];
         let f = paper_coupling(i);
-        for dir in Dir::ALL {
-            let Some(mut p) = start_problem(&model, i, dir) else {
+        for (u, delta, lambda) in [
+            ([0.0, 0.0], (4.0 * p.umax, 10.0), 1e3),
+            ([3.0, -2.0], (5.0, 0.2), 10.0),
+            ([-1.0, 1.0], (0.5, 0.05), 1e5),
+        ] {
+            let (xs, us) = line(&p, u);
+            let lins = linearize(&p, &f, &xs, &us);
+            let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+            p.solver.method = SocpMethod::Clarabel;
+            let mut reference = Socp::new(lambda);
+            let clarabel = reference.solve(&p, &lay, assemble(&p, &lay, &lins, &us, &xs, delta));
+            p.solver.method = SocpMethod::Structured;
+            let mut socp = Socp::new(lambda);
+            let ours = socp.solve(&p, &lay, assemble(&p, &lay, &lins, &us, &xs, delta));
+            let (SocpResult::Solved(zc, _), SocpResult::Solved(z, m)) = (clarabel, ours) else {
+                // One direction of the paper's instances is infeasible; its subproblem
+                // may be too, and then clarabel decides it (the test below).
                 continue;
             };
-            for (u, delta, lambda) in [
-                ([0.0, 0.0], (4.0 * p.umax, 10.0), 1e3),
-                ([3.0, -2.0], (5.0, 0.2), 10.0),
-                ([-1.0, 1.0], (0.5, 0.05), 1e5),
-            ] {
-                let (xs, us) = line(&p, u);
-                let lins = linearize(&p, &f, &xs, &us);
-                let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
-                p.solver.method = SocpMethod::Clarabel;
-                let mut reference = Socp::new(lambda);
-                let clarabel =
-                    reference.solve(&p, &lay, assemble(&p, &lay, &lins, &us, &xs, delta));
-                p.solver.method = SocpMethod::Structured;
-                let mut socp = Socp::new(lambda);
-                let ours = socp.solve(&p, &lay, assemble(&p, &lay, &lins, &us, &xs, delta));
-                let (SocpResult::Solved(zc, _), SocpResult::Solved(z, m)) = (clarabel, ours) else {
-                    // One direction of the paper's instances is infeasible; its subproblem
-                    // may be too, and then clarabel decides it (the test below).
-                    continue;
-                };
-                assert_eq!(
-                    (socp.counts.structured, socp.counts.clarabel),
-                    (1, 0),
-                    "{} {dir:?}: the structured method did not solve the subproblem",
-                    ag.name
-                );
-                assert!(socp.counts.ipm_iterations <= 30);
-                let (jc, j) = (
-                    objective(&p, &lay, &zc, lambda),
-                    objective(&p, &lay, &z, lambda),
-                );
-                assert!(
-                    (j - jc).abs() <= 1e-7 * (1.0 + jc.abs()),
-                    "{} {dir:?}: objective {j} against clarabel's {jc}",
-                    ag.name
-                );
-                let same = assemble(&p, &lay, &lins, &us, &xs, delta);
-                let (res, compl) = kkt_residual(&p, &lay, &same, &z, &m.all);
-                assert!(
-                    res <= 1e-7 && compl <= 1e-6 * (1.0 + j.abs()),
-                    "{} {dir:?}: KKT residual {res:e}, complementarity {compl:e}",
-                    ag.name
-                );
-                checked += 1;
-            }
+            assert_eq!(
+                (socp.counts.structured, socp.counts.clarabel),
+                (1, 0),
+                "{} {dir:?}: the structured method did not solve the subproblem",
+                ag.name
+            );
+            assert!(socp.counts.ipm_iterations <= 30);
+            let (jc, j) = (
+                objective(&p, &lay, &zc, lambda),
+                objective(&p, &lay, &z, lambda),
+            );
+            assert!(
+                (j - jc).abs() <= 1e-7 * (1.0 + jc.abs()),
+                "{} {dir:?}: objective {j} against clarabel's {jc}",
+                ag.name
+            );
+            let same = assemble(&p, &lay, &lins, &us, &xs, delta);
+            let (res, compl) = kkt_residual(&p, &lay, &same, &z, &m.all);
+            assert!(
+                res <= 1e-7 && compl <= 1e-6 * (1.0 + j.abs()),
+                "{} {dir:?}: KKT residual {res:e}, complementarity {compl:e}",
+                ag.name
+            );
+            checked += 1;
         }
     }
     assert!(checked >= 12, "only {checked} subproblems");
@@ -132,53 +126,48 @@ fn the_carried_point_shifted_by_one_period_meets_each_row_as_it_met_the_next_per
     // those rows' duals: the shift maps variables and rows alike.
     let model = paper_model(60.0);
     let mut checked = 0;
-    for i in 0..3 {
+    for (i, dir, p) in start_problems(&model, 0..3) {
         let f = paper_coupling(i);
-        for dir in Dir::ALL {
-            let Some(p) = start_problem(&model, i, dir) else {
-                continue;
-            };
-            let (xs, us) = line(&p, [1.0, -1.0]);
-            let lins = linearize(&p, &f, &xs, &us);
-            let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
-            let delta = (5.0, 0.5);
-            let data = assemble(&p, &lay, &lins, &us, &xs, delta);
-            let mut socp = Socp::new(1e3);
-            let SocpResult::Solved(z, m) = socp.solve(&p, &lay, data) else {
-                continue;
-            };
-            let carry = socp.carry(&lay).expect("a structured solution");
-            let x1 = [z[lay.x(1, 0)], z[lay.x(1, 1)]];
-            let p1 = p.at_sample(1, x1, &p.nbr_pos).expect("sample 1");
-            let lay1 = Layout::new(p1.horizon, lay.inner, active_links(&p1));
-            assert_eq!(lay1.n + 1, lay.n);
-            let data1 = assemble(&p1, &lay1, &lins[1..], &us[1..], &xs[1..], delta);
-            let (x, duals) = carry
-                .shifted(&lay1, &data1.groups)
-                .expect("the layouts correspond");
-            assert_eq!((x.len(), duals.len()), (lay1.nvar, data1.nrows));
-            let data0 = assemble(&p, &lay, &lins, &us, &xs, delta);
-            let (r0, r1) = (row_residuals(&data0, &z), row_residuals(&data1, &x));
-            for g in &data1.groups {
-                let o = data0
-                    .groups
-                    .iter()
-                    .find(|o| o.block == g.block && o.k == g.k + 1)
-                    .expect("the next period's rows");
-                assert_eq!(o.len, g.len, "{:?} {}", g.block, g.k);
-                for j in 0..g.len {
-                    let (a, b) = (r1[g.start + j], r0[o.start + j]);
-                    assert!(
-                        (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
-                        "{dir:?} {:?} period {} row {j}: residual {a} against {b}",
-                        g.block,
-                        g.k
-                    );
-                    assert_eq!(duals[g.start + j], m.all[o.start + j]);
-                }
+        let (xs, us) = line(&p, [1.0, -1.0]);
+        let lins = linearize(&p, &f, &xs, &us);
+        let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+        let delta = (5.0, 0.5);
+        let data = assemble(&p, &lay, &lins, &us, &xs, delta);
+        let mut socp = Socp::new(1e3);
+        let SocpResult::Solved(z, m) = socp.solve(&p, &lay, data) else {
+            continue;
+        };
+        let carry = socp.carry(&lay).expect("a structured solution");
+        let x1 = [z[lay.x(1, 0)], z[lay.x(1, 1)]];
+        let p1 = p.at_sample(1, x1, &p.nbr_pos).expect("sample 1");
+        let lay1 = Layout::new(p1.horizon, lay.inner, active_links(&p1));
+        assert_eq!(lay1.n + 1, lay.n);
+        let data1 = assemble(&p1, &lay1, &lins[1..], &us[1..], &xs[1..], delta);
+        let (x, duals) = carry
+            .shifted(&lay1, &data1.groups)
+            .expect("the layouts correspond");
+        assert_eq!((x.len(), duals.len()), (lay1.nvar, data1.nrows));
+        let data0 = assemble(&p, &lay, &lins, &us, &xs, delta);
+        let (r0, r1) = (row_residuals(&data0, &z), row_residuals(&data1, &x));
+        for g in &data1.groups {
+            let o = data0
+                .groups
+                .iter()
+                .find(|o| o.block == g.block && o.k == g.k + 1)
+                .expect("the next period's rows");
+            assert_eq!(o.len, g.len, "{:?} {}", g.block, g.k);
+            for j in 0..g.len {
+                let (a, b) = (r1[g.start + j], r0[o.start + j]);
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "{dir:?} {:?} period {} row {j}: residual {a} against {b}",
+                    g.block,
+                    g.k
+                );
+                assert_eq!(duals[g.start + j], m.all[o.start + j]);
             }
-            checked += 1;
         }
+        checked += 1;
     }
     assert!(checked >= 12, "only {checked} subproblems");
 }

@@ -237,3 +237,18 @@ pub fn line(p: &Problem, u: [f64; 2]) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
         .collect();
     (xs, vec![u; n])
 }
+
+/// The ROCP of every agent in `agents` (0-based) from its start cell in every direction whose
+/// target is inside the workspace ([`start_problem`]), with the agent and the direction.
+pub fn start_problems(
+    model: &Model,
+    agents: std::ops::Range<usize>,
+) -> Vec<(usize, mitlc::geometry::Dir, Problem)> {
+    agents
+        .flat_map(|i| {
+            mitlc::geometry::Dir::ALL
+                .into_iter()
+                .filter_map(move |dir| start_problem(model, i, dir).map(|p| (i, dir, p)))
+        })
+        .collect()
+}
