@@ -25,7 +25,7 @@ mod cones;
 mod riccati;
 mod structure;
 
-use cones::Scaling;
+use cones::{Cones, Scaling};
 use riccati::Riccati;
 use structure::Structure;
 
@@ -124,6 +124,45 @@ impl Direction {
     }
 }
 
+/// The vectors of one solve, kept between solves of the same dimensions (the iteration
+/// overwrites every entry it reads, so a reused workspace gives the same result to the bit).
+struct Work {
+    /// `(nvar, n_eq, cones)` it was made for.
+    dims: (usize, usize, Cones),
+    r: Residuals,
+    sc: Scaling,
+    aff: Direction,
+    d: Direction,
+    /// `λ∘λ`, the complementarity right-hand side, `WΔs_a`, `W⁻¹Δz_a`.
+    ll: Vec<f64>,
+    rhs: Vec<f64>,
+    wds: Vec<f64>,
+    wdz: Vec<f64>,
+}
+
+impl Work {
+    fn new(nvar: usize, n_eq: usize, k: &Cones) -> Work {
+        let m = k.dim();
+        Work {
+            dims: (nvar, n_eq, k.clone()),
+            r: Residuals {
+                rx: vec![0.0; nvar],
+                ry: vec![0.0; n_eq],
+                rz: vec![0.0; m],
+                px: vec![0.0; nvar],
+                gx: vec![0.0; m],
+            },
+            sc: Scaling::identity(k),
+            aff: Direction::new(nvar, n_eq, m),
+            d: Direction::new(nvar, n_eq, m),
+            ll: vec![0.0; m],
+            rhs: vec![0.0; m],
+            wds: vec![0.0; m],
+            wdz: vec![0.0; m],
+        }
+    }
+}
+
 /// The problem with its structure, the factorization and the data the iteration needs.
 struct Solver<'a> {
     qp: &'a Qp<'a>,
@@ -166,6 +205,7 @@ pub fn solve(qp: &Qp, st: &Stages, set: Settings, warm: Option<Warm>) -> Outcome
 pub struct Cache {
     structure: Option<Structure>,
     riccati: Option<Riccati>,
+    work: Option<Work>,
 }
 
 /// [`solve`], reusing the arrangement in `cache` when `qp` has the pattern of the problem it
@@ -208,7 +248,13 @@ pub fn solve_cached(
         h: &qp.b[qp.n_eq..],
         beq: &qp.b[..qp.n_eq],
     };
-    let out = solver.run(set, warm);
+    let k = &solver.st.cones;
+    let mut work = match cache.work.take() {
+        Some(w) if w.dims.0 == qp.nvar && w.dims.1 == qp.n_eq && w.dims.2 == *k => w,
+        _ => Work::new(qp.nvar, qp.n_eq, k),
+    };
+    let out = solver.run(set, warm, &mut work);
+    cache.work = Some(work);
     cache.structure = Some(solver.st);
     cache.riccati = Some(solver.ric);
     out
@@ -359,28 +405,28 @@ impl Solver<'_> {
         Some(Point { x, y, s, z })
     }
 
-    fn run(&mut self, set: Settings, warm: Option<Warm>) -> Outcome {
+    fn run(&mut self, set: Settings, warm: Option<Warm>, w: &mut Work) -> Outcome {
         let k = self.st.cones.clone();
-        let (nvar, n_eq, m) = (self.qp.nvar, self.qp.n_eq, self.h.len());
+        let m = self.h.len();
         let degree = k.degree().max(1) as f64;
         let from_warm = warm.and_then(|w| self.start_warm(&w, WARM_DELTA));
         let Some(mut pt) = from_warm.or_else(|| self.start()) else {
             return Outcome::Stopped("starting point");
         };
-        let mut r = Residuals {
-            rx: vec![0.0; nvar],
-            ry: vec![0.0; n_eq],
-            rz: vec![0.0; m],
-            px: vec![0.0; nvar],
-            gx: vec![0.0; m],
-        };
-        let mut sc = Scaling::identity(&k);
-        let (mut aff, mut d) = (Direction::new(nvar, n_eq, m), Direction::new(nvar, n_eq, m));
-        let (mut ll, mut rhs, mut wds, mut wdz) =
-            (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let Work {
+            r,
+            sc,
+            aff,
+            d,
+            ll,
+            rhs,
+            wds,
+            wdz,
+            ..
+        } = w;
         for it in 0..=set.max_iter {
-            self.residuals(&pt, &mut r);
-            match self.converged(&pt, &r, &set) {
+            self.residuals(&pt, r);
+            match self.converged(&pt, r, &set) {
                 None => return Outcome::Stopped("non-finite iterate"),
                 Some(true) => {
                     let mut z = pt.y;
@@ -401,11 +447,11 @@ impl Solver<'_> {
                 return Outcome::Stopped("factorization");
             }
             // Predictor: the affine direction, ds_rhs = −λ∘λ.
-            k.jprod(&sc.lambda, &sc.lambda, &mut ll);
+            k.jprod(&sc.lambda, &sc.lambda, ll);
             for i in 0..m {
                 rhs[i] = -ll[i];
             }
-            if !self.direction(&sc, &r, &rhs, &mut aff) {
+            if !self.direction(sc, r, rhs, aff) {
                 return Outcome::Stopped("solve");
             }
             let alpha_aff = k
@@ -414,14 +460,14 @@ impl Solver<'_> {
             let sigma = (1.0 - alpha_aff).powi(3);
             let mu = dot(&pt.s, &pt.z) / degree;
             // Corrector: ds_rhs = −λ∘λ − (WΔs_a)∘(W⁻¹Δz_a) + σμe.
-            sc.apply(&k, &aff.ds, &mut wds, false);
-            sc.apply(&k, &aff.dz, &mut wdz, true);
-            k.jprod(&wds, &wdz, &mut rhs);
+            sc.apply(&k, &aff.ds, wds, false);
+            sc.apply(&k, &aff.dz, wdz, true);
+            k.jprod(wds, wdz, rhs);
             for i in 0..m {
                 rhs[i] = -ll[i] - rhs[i];
             }
-            k.add_identity(&mut rhs, sigma * mu);
-            if !self.direction(&sc, &r, &rhs, &mut d) {
+            k.add_identity(rhs, sigma * mu);
+            if !self.direction(sc, r, rhs, d) {
                 return Outcome::Stopped("solve");
             }
             let alpha_max = k.max_step(&pt.s, &d.ds, f64::INFINITY).min(k.max_step(
