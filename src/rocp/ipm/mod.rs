@@ -443,7 +443,7 @@ impl Solver<'_> {
             if !sc.update(&k, &pt.s, &pt.z) {
                 return Outcome::Stopped("left the cone");
             }
-            if !self.ric.factor(&self.st, &sc) {
+            if !self.ric.factor(&self.st, sc) {
                 return Outcome::Stopped("factorization");
             }
             // Predictor: the affine direction, ds_rhs = −λ∘λ.
