@@ -28,10 +28,18 @@ impl Cones {
     }
 
     /// `out = a ∘ b` (Jordan product).
+    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
+    /// calls the cones' part; the tests check the algebra on this form.)
+    #[cfg(test)]
     pub fn jprod(&self, a: &[f64], b: &[f64], out: &mut [f64]) {
         for i in 0..self.n_nn {
             out[i] = a[i] * b[i];
         }
+        self.jprod_socs(a, b, out);
+    }
+
+    /// [`Cones::jprod`] on the second-order cones' rows alone.
+    pub fn jprod_socs(&self, a: &[f64], b: &[f64], out: &mut [f64]) {
         let mut at = self.n_nn;
         for &q in &self.socs {
             let (ac, bc) = (&a[at..at + q], &b[at..at + q]);
@@ -44,10 +52,18 @@ impl Cones {
     }
 
     /// `out = t` with `λ ∘ t = d` (`λ` interior).
+    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
+    /// calls the cones' part; the tests check the algebra on this form.)
+    #[cfg(test)]
     pub fn jdiv(&self, lambda: &[f64], d: &[f64], out: &mut [f64]) {
         for i in 0..self.n_nn {
             out[i] = d[i] / lambda[i];
         }
+        self.jdiv_socs(lambda, d, out);
+    }
+
+    /// [`Cones::jdiv`] on the second-order cones' rows alone.
+    pub fn jdiv_socs(&self, lambda: &[f64], d: &[f64], out: &mut [f64]) {
         let mut at = self.n_nn;
         for &q in &self.socs {
             let (l, dc) = (&lambda[at..at + q], &d[at..at + q]);
@@ -62,26 +78,36 @@ impl Cones {
     }
 
     /// The largest `α ≤ cap` with `v + α dv` in the cone (`v` interior).
+    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
+    /// calls the cones' part; the tests check the algebra on this form.)
+    #[cfg(test)]
     pub fn max_step(&self, v: &[f64], dv: &[f64], cap: f64) -> f64 {
-        let mut alpha = v[..self.n_nn]
-            .iter()
-            .zip(&dv[..self.n_nn])
-            .fold(
-                cap,
-                |a, (&x, &d)| {
-                    if d < 0.0 && -x > a * d {
-                        -x / d
-                    } else {
-                        a
-                    }
-                },
-            );
+        self.max_step2((v, dv), (v, dv), cap)
+    }
+
+    /// `min(max_step(v, dv, cap), max_step(w, dw, cap))`, both in one pass over the rows
+    /// (the same values as the two calls).
+    pub fn max_step2(&self, (v, dv): (&[f64], &[f64]), (w, dw): (&[f64], &[f64]), cap: f64) -> f64 {
+        let step = |a: f64, x: f64, d: f64| {
+            if d < 0.0 && -x > a * d {
+                -x / d
+            } else {
+                a
+            }
+        };
+        let (mut av, mut aw) = (cap, cap);
+        let n = self.n_nn;
+        for (((&x, &d), &y), &e) in v[..n].iter().zip(&dv[..n]).zip(&w[..n]).zip(&dw[..n]) {
+            av = step(av, x, d);
+            aw = step(aw, y, e);
+        }
         let mut at = self.n_nn;
         for &q in &self.socs {
-            alpha = alpha.min(soc_step(&v[at..at + q], &dv[at..at + q]));
+            av = av.min(soc_step(&v[at..at + q], &dv[at..at + q]));
+            aw = aw.min(soc_step(&w[at..at + q], &dw[at..at + q]));
             at += q;
         }
-        alpha.max(0.0)
+        av.max(0.0).min(aw.max(0.0))
     }
 
     /// The smallest `t` with `v + t e` in the cone (`e`: the identity).
@@ -104,6 +130,11 @@ impl Cones {
         for x in v.iter_mut().take(self.n_nn) {
             *x += t;
         }
+        self.add_identity_socs(v, t);
+    }
+
+    /// [`Cones::add_identity`] on the second-order cones' rows alone.
+    pub fn add_identity_socs(&self, v: &mut [f64], t: f64) {
         let mut at = self.n_nn;
         for &q in &self.socs {
             v[at] += t;
@@ -177,6 +208,7 @@ impl Scaling {
                 return false;
             }
             self.d[i] = (z[i] / s[i]).sqrt();
+            self.lambda[i] = s[i] * self.d[i];
         }
         let mut at = k.n_nn;
         for (c, &q) in k.socs.iter().enumerate() {
@@ -205,12 +237,15 @@ impl Scaling {
             at += q;
         }
         let mut lambda = std::mem::take(&mut self.lambda);
-        self.apply(k, s, &mut lambda, false);
+        self.apply_socs(k, s, &mut lambda, false);
         self.lambda = lambda;
         true
     }
 
     /// `out = W v` (or `W⁻¹ v` with `inverse`).
+    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
+    /// calls the cones' part; the tests check the algebra on this form.)
+    #[cfg(test)]
     pub fn apply(&self, k: &Cones, v: &[f64], out: &mut [f64], inverse: bool) {
         for i in 0..k.n_nn {
             out[i] = if inverse {
@@ -219,6 +254,11 @@ impl Scaling {
                 v[i] * self.d[i]
             };
         }
+        self.apply_socs(k, v, out, inverse);
+    }
+
+    /// [`Scaling::apply`] on the second-order cones' rows alone.
+    pub fn apply_socs(&self, k: &Cones, v: &[f64], out: &mut [f64], inverse: bool) {
         let mut at = k.n_nn;
         let sgn = if inverse { -1.0 } else { 1.0 };
         for (&q, &eta) in k.socs.iter().zip(&self.eta) {
@@ -237,10 +277,18 @@ impl Scaling {
     }
 
     /// `out = W² v`.
+    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
+    /// calls the cones' part; the tests check the algebra on this form.)
+    #[cfg(test)]
     pub fn apply_sq(&self, k: &Cones, v: &[f64], out: &mut [f64]) {
         for i in 0..k.n_nn {
             out[i] = v[i] * self.d[i] * self.d[i];
         }
+        self.apply_sq_socs(k, v, out);
+    }
+
+    /// [`Scaling::apply_sq`] on the second-order cones' rows alone.
+    pub fn apply_sq_socs(&self, k: &Cones, v: &[f64], out: &mut [f64]) {
         let mut at = k.n_nn;
         for (&q, &eta) in k.socs.iter().zip(&self.eta) {
             let w = &self.w[at..at + q];
@@ -328,5 +376,20 @@ mod tests {
         let a = k.max_step(&S, &dv, f64::INFINITY);
         assert!((a - 0.05).abs() < 1e-15, "{a}");
         assert_eq!(k.max_step(&S, &dv, 0.01), 0.01);
+    }
+
+    #[test]
+    fn the_joint_step_is_the_smaller_of_the_two() {
+        let k = cones();
+        let ds = [-1.0, 0.5, -2.0, 0.3, 1.0, -1.0, 2.0, -1.0, 0.5];
+        let dz = [0.2, -3.0, 0.1, -0.4, 0.3, -2.0, 0.5, 0.2, -0.1];
+        for cap in [0.01, 1.0, f64::INFINITY] {
+            let (a, b) = (k.max_step(&S, &ds, cap), k.max_step(&Z, &dz, cap));
+            assert_eq!(k.max_step2((&S, &ds), (&Z, &dz), cap), a.min(b));
+            assert_eq!(k.max_step2((&Z, &dz), (&S, &ds), cap), a.min(b));
+        }
+        // Each bound binds in its own vector: z's orthant row 1 (0.1 − 3α) first here.
+        let a = k.max_step2((&S, &ds), (&Z, &dz), f64::INFINITY);
+        assert!((a - 0.1 / 3.0).abs() < 1e-15, "{a}");
     }
 }

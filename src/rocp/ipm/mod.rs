@@ -296,14 +296,18 @@ impl Solver<'_> {
         d: &mut Direction,
     ) -> bool {
         let k = &self.st.cones;
-        let m = self.h.len();
-        k.jdiv(&sc.lambda, ds_rhs, &mut d.t);
-        // u = W (W rz + t), with dz as scratch.
-        sc.apply(k, &r.rz, &mut d.dz, false);
-        for i in 0..m {
+        let (m, nn) = (self.h.len(), k.n_nn);
+        // u = W (W rz + t): on the orthant in one pass, on the cones with dz as scratch.
+        let lanes = d.u[..nn].iter_mut().zip(&r.rz[..nn]).zip(&sc.d[..nn]);
+        for (((u, &rz), &w), (&rhs, &lam)) in lanes.zip(ds_rhs[..nn].iter().zip(&sc.lambda[..nn])) {
+            *u = (rz * w + rhs / lam) * w;
+        }
+        k.jdiv_socs(&sc.lambda, ds_rhs, &mut d.t);
+        sc.apply_socs(k, &r.rz, &mut d.dz, false);
+        for i in nn..m {
             d.dz[i] += d.t[i];
         }
-        sc.apply(k, &d.dz, &mut d.u, false);
+        sc.apply_socs(k, &d.dz, &mut d.u, false);
         d.g.copy_from_slice(&r.rx);
         self.st.add_gt(&d.u, &mut d.g);
         for (c, ry) in d.c.iter_mut().zip(&r.ry) {
@@ -313,8 +317,15 @@ impl Solver<'_> {
             return false;
         }
         self.st.mul_g(&d.dx, &mut d.gdx);
-        sc.apply_sq(k, &d.gdx, &mut d.dz);
-        for i in 0..m {
+        let lanes = d.dz[..nn].iter_mut().zip(&mut d.ds[..nn]).zip(&d.gdx[..nn]);
+        for (((dz, ds), &g), ((&w, &u), &rz)) in
+            lanes.zip(sc.d[..nn].iter().zip(&d.u[..nn]).zip(&r.rz[..nn]))
+        {
+            *dz = g * w * w + u;
+            *ds = -rz - g;
+        }
+        sc.apply_sq_socs(k, &d.gdx, &mut d.dz);
+        for i in nn..m {
             d.dz[i] += d.u[i];
             d.ds[i] = -r.rz[i] - d.gdx[i];
         }
@@ -447,34 +458,42 @@ impl Solver<'_> {
                 return Outcome::Stopped("factorization");
             }
             // Predictor: the affine direction, ds_rhs = −λ∘λ.
-            k.jprod(&sc.lambda, &sc.lambda, ll);
-            for i in 0..m {
+            let nn = k.n_nn;
+            for ((l, r), &lam) in ll[..nn]
+                .iter_mut()
+                .zip(&mut rhs[..nn])
+                .zip(&sc.lambda[..nn])
+            {
+                *l = lam * lam;
+                *r = -*l;
+            }
+            k.jprod_socs(&sc.lambda, &sc.lambda, ll);
+            for i in k.n_nn..m {
                 rhs[i] = -ll[i];
             }
             if !self.direction(sc, r, rhs, aff) {
                 return Outcome::Stopped("solve");
             }
-            let alpha_aff = k
-                .max_step(&pt.s, &aff.ds, 1.0)
-                .min(k.max_step(&pt.z, &aff.dz, 1.0));
+            let alpha_aff = k.max_step2((&pt.s, &aff.ds), (&pt.z, &aff.dz), 1.0);
             let sigma = (1.0 - alpha_aff).powi(3);
             let mu = dot(&pt.s, &pt.z) / degree;
             // Corrector: ds_rhs = −λ∘λ − (WΔs_a)∘(W⁻¹Δz_a) + σμe.
-            sc.apply(&k, &aff.ds, wds, false);
-            sc.apply(&k, &aff.dz, wdz, true);
-            k.jprod(wds, wdz, rhs);
-            for i in 0..m {
+            let shift = sigma * mu;
+            let lanes = rhs[..nn].iter_mut().zip(&ll[..nn]).zip(&sc.d[..nn]);
+            for (((r, &l), &w), (&ds, &dz)) in lanes.zip(aff.ds[..nn].iter().zip(&aff.dz[..nn])) {
+                *r = -l - (ds * w) * (dz / w) + shift;
+            }
+            sc.apply_socs(&k, &aff.ds, wds, false);
+            sc.apply_socs(&k, &aff.dz, wdz, true);
+            k.jprod_socs(wds, wdz, rhs);
+            for i in k.n_nn..m {
                 rhs[i] = -ll[i] - rhs[i];
             }
-            k.add_identity(rhs, sigma * mu);
+            k.add_identity_socs(rhs, shift);
             if !self.direction(sc, r, rhs, d) {
                 return Outcome::Stopped("solve");
             }
-            let alpha_max = k.max_step(&pt.s, &d.ds, f64::INFINITY).min(k.max_step(
-                &pt.z,
-                &d.dz,
-                f64::INFINITY,
-            ));
+            let alpha_max = k.max_step2((&pt.s, &d.ds), (&pt.z, &d.dz), f64::INFINITY);
             let alpha = (0.99 * alpha_max).min(1.0);
             if alpha.is_nan() || alpha <= 1e-10 {
                 return Outcome::Stopped("step too short");

@@ -293,8 +293,8 @@ impl Riccati {
                     for j in 0..nxn {
                         t += p[r * nxn + j] * c[st.eq[xo + j]];
                     }
-                    for i in 0..nz {
-                        qz[i] += f[r * nz + i] * t;
+                    for (q, &fv) in qz[..nz].iter_mut().zip(&f[r * nz..(r + 1) * nz]) {
+                        *q += fv * t;
                     }
                 }
             }
@@ -335,8 +335,8 @@ impl Riccati {
                 let f = &st.f[st.foff[k]..];
                 for r in 0..nxn {
                     let mut v = c[st.eq[xo + r]];
-                    for i in 0..nz {
-                        v += f[r * nz + i] * z[i];
+                    for (&fv, &zi) in f[r * nz..(r + 1) * nz].iter().zip(&z[..nz]) {
+                        v += fv * zi;
                     }
                     x[r] = v;
                 }
