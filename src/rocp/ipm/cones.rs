@@ -28,8 +28,8 @@ impl Cones {
     }
 
     /// `out = a ∘ b` (Jordan product).
-    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
-    /// calls the cones' part; the tests check the algebra on this form.)
+    /// (The whole-row form, for the tests: the iteration fuses the orthant's part into its
+    /// own loops and calls the cones' part, and `ipm`'s tests check it against this form.)
     #[cfg(test)]
     pub fn jprod(&self, a: &[f64], b: &[f64], out: &mut [f64]) {
         for i in 0..self.n_nn {
@@ -52,8 +52,8 @@ impl Cones {
     }
 
     /// `out = t` with `λ ∘ t = d` (`λ` interior).
-    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
-    /// calls the cones' part; the tests check the algebra on this form.)
+    /// (The whole-row form, for the tests: the iteration fuses the orthant's part into its
+    /// own loops and calls the cones' part, and `ipm`'s tests check it against this form.)
     #[cfg(test)]
     pub fn jdiv(&self, lambda: &[f64], d: &[f64], out: &mut [f64]) {
         for i in 0..self.n_nn {
@@ -78,8 +78,8 @@ impl Cones {
     }
 
     /// The largest `α ≤ cap` with `v + α dv` in the cone (`v` interior).
-    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
-    /// calls the cones' part; the tests check the algebra on this form.)
+    /// (The whole-row form, for the tests: the iteration fuses the orthant's part into its
+    /// own loops and calls the cones' part, and `ipm`'s tests check it against this form.)
     #[cfg(test)]
     pub fn max_step(&self, v: &[f64], dv: &[f64], cap: f64) -> f64 {
         self.max_step2((v, dv), (v, dv), cap)
@@ -243,8 +243,8 @@ impl Scaling {
     }
 
     /// `out = W v` (or `W⁻¹ v` with `inverse`).
-    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
-    /// calls the cones' part; the tests check the algebra on this form.)
+    /// (The whole-row form, for the tests: the iteration fuses the orthant's part into its
+    /// own loops and calls the cones' part, and `ipm`'s tests check it against this form.)
     #[cfg(test)]
     pub fn apply(&self, k: &Cones, v: &[f64], out: &mut [f64], inverse: bool) {
         for i in 0..k.n_nn {
@@ -277,8 +277,8 @@ impl Scaling {
     }
 
     /// `out = W² v`.
-    /// (The whole-row form: the iteration fuses the orthant's part into its own loops and
-    /// calls the cones' part; the tests check the algebra on this form.)
+    /// (The whole-row form, for the tests: the iteration fuses the orthant's part into its
+    /// own loops and calls the cones' part, and `ipm`'s tests check it against this form.)
     #[cfg(test)]
     pub fn apply_sq(&self, k: &Cones, v: &[f64], out: &mut [f64]) {
         for i in 0..k.n_nn {

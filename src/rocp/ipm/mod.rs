@@ -260,6 +260,46 @@ pub fn solve_cached(
     out
 }
 
+/// The predictor's complementarity right-hand side `rhs = −λ∘λ`, with `ll = λ∘λ` (the
+/// orthant's rows in one pass).
+fn predictor_rhs(k: &Cones, sc: &Scaling, ll: &mut [f64], rhs: &mut [f64]) {
+    let nn = k.n_nn;
+    let lanes = ll[..nn].iter_mut().zip(&mut rhs[..nn]);
+    for ((l, r), &lam) in lanes.zip(&sc.lambda[..nn]) {
+        *l = lam * lam;
+        *r = -*l;
+    }
+    k.jprod_socs(&sc.lambda, &sc.lambda, ll);
+    for (r, &l) in rhs.iter_mut().zip(ll.iter()).skip(nn) {
+        *r = -l;
+    }
+}
+
+/// The corrector's right-hand side `rhs = −λ∘λ − (WΔs_a)∘(W⁻¹Δz_a) + shift·e` from the affine
+/// direction `aff` and `ll = λ∘λ` (the orthant's rows in one pass; `wds`, `wdz` scratch).
+fn corrector_rhs(
+    k: &Cones,
+    sc: &Scaling,
+    aff: &Direction,
+    ll: &[f64],
+    shift: f64,
+    (wds, wdz): (&mut [f64], &mut [f64]),
+    rhs: &mut [f64],
+) {
+    let nn = k.n_nn;
+    let lanes = rhs[..nn].iter_mut().zip(&ll[..nn]).zip(&sc.d[..nn]);
+    for (((r, &l), &w), (&ds, &dz)) in lanes.zip(aff.ds[..nn].iter().zip(&aff.dz[..nn])) {
+        *r = -l - (ds * w) * (dz / w) + shift;
+    }
+    sc.apply_socs(k, &aff.ds, wds, false);
+    sc.apply_socs(k, &aff.dz, wdz, true);
+    k.jprod_socs(wds, wdz, rhs);
+    for (r, &l) in rhs.iter_mut().zip(ll).skip(nn) {
+        *r = -l - *r;
+    }
+    k.add_identity_socs(rhs, shift);
+}
+
 impl Solver<'_> {
     fn residuals(&self, pt: &Point, r: &mut Residuals) {
         let st = &self.st;
@@ -418,7 +458,6 @@ impl Solver<'_> {
 
     fn run(&mut self, set: Settings, warm: Option<Warm>, w: &mut Work) -> Outcome {
         let k = self.st.cones.clone();
-        let m = self.h.len();
         let degree = k.degree().max(1) as f64;
         let from_warm = warm.and_then(|w| self.start_warm(&w, WARM_DELTA));
         let Some(mut pt) = from_warm.or_else(|| self.start()) else {
@@ -458,19 +497,7 @@ impl Solver<'_> {
                 return Outcome::Stopped("factorization");
             }
             // Predictor: the affine direction, ds_rhs = −λ∘λ.
-            let nn = k.n_nn;
-            for ((l, r), &lam) in ll[..nn]
-                .iter_mut()
-                .zip(&mut rhs[..nn])
-                .zip(&sc.lambda[..nn])
-            {
-                *l = lam * lam;
-                *r = -*l;
-            }
-            k.jprod_socs(&sc.lambda, &sc.lambda, ll);
-            for i in k.n_nn..m {
-                rhs[i] = -ll[i];
-            }
+            predictor_rhs(&k, sc, ll, rhs);
             if !self.direction(sc, r, rhs, aff) {
                 return Outcome::Stopped("solve");
             }
@@ -478,18 +505,7 @@ impl Solver<'_> {
             let sigma = (1.0 - alpha_aff).powi(3);
             let mu = dot(&pt.s, &pt.z) / degree;
             // Corrector: ds_rhs = −λ∘λ − (WΔs_a)∘(W⁻¹Δz_a) + σμe.
-            let shift = sigma * mu;
-            let lanes = rhs[..nn].iter_mut().zip(&ll[..nn]).zip(&sc.d[..nn]);
-            for (((r, &l), &w), (&ds, &dz)) in lanes.zip(aff.ds[..nn].iter().zip(&aff.dz[..nn])) {
-                *r = -l - (ds * w) * (dz / w) + shift;
-            }
-            sc.apply_socs(&k, &aff.ds, wds, false);
-            sc.apply_socs(&k, &aff.dz, wdz, true);
-            k.jprod_socs(wds, wdz, rhs);
-            for i in k.n_nn..m {
-                rhs[i] = -ll[i] - rhs[i];
-            }
-            k.add_identity_socs(rhs, shift);
+            corrector_rhs(&k, sc, aff, ll, sigma * mu, (wds, wdz), rhs);
             if !self.direction(sc, r, rhs, d) {
                 return Outcome::Stopped("solve");
             }
@@ -510,5 +526,133 @@ impl Solver<'_> {
             }
         }
         Outcome::Stopped("iteration limit")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::structure::tests::qp_data;
+    use super::*;
+
+    /// A point strictly inside the cone of `k`, its entries drawn from `seed`.
+    fn interior(k: &Cones, seed: f64) -> Vec<f64> {
+        let mut v: Vec<f64> = (0..k.dim())
+            .map(|i| 0.3 + (seed * (i as f64 + 1.0)).sin().abs())
+            .collect();
+        let mut at = k.n_nn;
+        for &q in &k.socs {
+            let n1 = v[at + 1..at + q].iter().map(|a| a * a).sum::<f64>().sqrt();
+            v[at] = n1 + 0.5;
+            at += q;
+        }
+        v
+    }
+
+    /// The fused passes of the iteration (orthant rows in one loop, cones by their own
+    /// methods) give, to the bit, what the whole-row algebra of `cones` gives: the predictor's
+    /// and the corrector's right-hand sides and the Newton direction.
+    #[test]
+    fn the_fused_row_passes_equal_the_whole_row_algebra_to_the_bit() {
+        for seed in 1..40 {
+            fused_passes_at(seed);
+        }
+    }
+
+    fn fused_passes_at(seed: u64) {
+        let (p, a, q, b, st) = qp_data(seed, seed.is_multiple_of(2));
+        let socs = [3, 3, 3];
+        let qp = Qp {
+            nvar: 8,
+            p: &p,
+            q: &q,
+            a: &a,
+            b: &b,
+            n_eq: 4,
+            n_nn: 3,
+            socs: &socs,
+        };
+        let structure = Structure::new(&qp, &st).expect("structured");
+        let ric = Riccati::new(&structure);
+        let mut solver = Solver {
+            qp: &qp,
+            st: structure,
+            ric,
+            h: &b[4..],
+            beq: &b[..4],
+        };
+        let k = solver.st.cones.clone();
+        let m = k.dim();
+        assert!(k.n_nn > 0 && !k.socs.is_empty());
+        let pt = Point {
+            x: (0..8).map(|i| (i as f64 * 0.7).cos()).collect(),
+            y: (0..4).map(|i| (i as f64 * 1.3).sin()).collect(),
+            s: interior(&k, 0.9 + seed as f64),
+            z: interior(&k, 2.3 * seed as f64),
+        };
+        let mut w = Work::new(8, 4, &k);
+        solver.residuals(&pt, &mut w.r);
+        assert!(w.sc.update(&k, &pt.s, &pt.z));
+        assert!(solver.ric.factor(&solver.st, &w.sc));
+
+        // Predictor.
+        predictor_rhs(&k, &w.sc, &mut w.ll, &mut w.rhs);
+        let mut ll = vec![0.0; m];
+        k.jprod(&w.sc.lambda, &w.sc.lambda, &mut ll);
+        let rhs: Vec<f64> = ll.iter().map(|v| -v).collect();
+        assert_eq!(bits(&w.ll), bits(&ll));
+        assert_eq!(bits(&w.rhs), bits(&rhs));
+
+        // The direction, against the whole-row steps it fuses.
+        assert!(solver.direction(&w.sc, &w.r, &rhs, &mut w.aff));
+        let mut d = Direction::new(8, 4, m);
+        k.jdiv(&w.sc.lambda, &rhs, &mut d.t);
+        w.sc.apply(&k, &w.r.rz, &mut d.dz, false);
+        for i in 0..m {
+            d.dz[i] += d.t[i];
+        }
+        w.sc.apply(&k, &d.dz, &mut d.u, false);
+        d.g.copy_from_slice(&w.r.rx);
+        solver.st.add_gt(&d.u, &mut d.g);
+        let c: Vec<f64> = w.r.ry.iter().map(|v| -v).collect();
+        assert!(solver.ric.solve(&solver.st, &d.g, &c, &mut d.dx, &mut d.dy));
+        solver.st.mul_g(&d.dx, &mut d.gdx);
+        w.sc.apply_sq(&k, &d.gdx, &mut d.dz);
+        for i in 0..m {
+            d.dz[i] += d.u[i];
+            d.ds[i] = -w.r.rz[i] - d.gdx[i];
+        }
+        for (got, want) in [
+            (&w.aff.dx, &d.dx),
+            (&w.aff.dy, &d.dy),
+            (&w.aff.dz, &d.dz),
+            (&w.aff.ds, &d.ds),
+        ] {
+            assert_eq!(bits(got), bits(want));
+        }
+
+        // Corrector.
+        let shift = 0.037 * seed as f64;
+        corrector_rhs(
+            &k,
+            &w.sc,
+            &w.aff,
+            &w.ll,
+            shift,
+            (&mut w.wds, &mut w.wdz),
+            &mut w.rhs,
+        );
+        let (mut wds, mut wdz, mut want) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        w.sc.apply(&k, &d.ds, &mut wds, false);
+        w.sc.apply(&k, &d.dz, &mut wdz, true);
+        k.jprod(&wds, &wdz, &mut want);
+        for i in 0..m {
+            want[i] = -ll[i] - want[i];
+        }
+        k.add_identity(&mut want, shift);
+        assert_eq!(bits(&w.rhs), bits(&want));
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
     }
 }

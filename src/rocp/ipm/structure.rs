@@ -432,17 +432,17 @@ impl Structure {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     type Triplets = Vec<(usize, usize, f64)>;
     /// `P`, `A` (triplets), `q`, `b` and the stages.
-    type Data = (Triplets, Triplets, Vec<f64>, Vec<f64>, Stages);
+    pub(in crate::rocp::ipm) type Data = (Triplets, Triplets, Vec<f64>, Vec<f64>, Stages);
 
     /// A stage-structured QP of three stages (states of two, inputs of two), its values
     /// drawn from `seed`: dynamics `x_{k+1} = F_k z_k`, a box row and a three-row cone per
     /// stage, and `P` diagonal (or with one coupling inside each stage when `coupled`).
-    fn qp_data(seed: u64, coupled: bool) -> Data {
+    pub(in crate::rocp::ipm) fn qp_data(seed: u64, coupled: bool) -> Data {
         let mut state = seed;
         let mut rnd = || {
             state = state
