@@ -13,8 +13,9 @@
 //!
 //! Run: `cargo bench --bench rocp` (release; `ROCP_BENCH_REPS`, `ROCP_BENCH_N` for
 //! profiling, `ROCP_BENCH_METHOD=clarabel` for clarabel alone, `ROCP_BENCH_CARRY=0` for warm
-//! starts without the previous SOCP's primal-dual point). Prints p10, median, p95 of the solve time and the mean number of SCP iterations
-//! (SOCPs solved) per instance.
+//! starts without the previous SOCP's primal-dual point, `ROCP_BENCH_VERBOSE=1` for each
+//! instance's cold median and SCP iterations on stderr). Prints p10, median, p95 of the solve
+//! time and the mean number of SCP iterations (SOCPs solved) per instance.
 
 #[path = "common/rocp_instances.rs"]
 mod instances;
@@ -54,6 +55,11 @@ fn carry_on() -> bool {
     std::env::var("ROCP_BENCH_CARRY").as_deref() != Ok("0")
 }
 
+/// `ROCP_BENCH_VERBOSE=1`: each instance's cold median and SCP iterations on stderr.
+fn verbose() -> bool {
+    std::env::var("ROCP_BENCH_VERBOSE").as_deref() == Ok("1")
+}
+
 fn iterations(o: &Outcome) -> u32 {
     match o {
         Outcome::Feasible(s) => s.iterations,
@@ -85,6 +91,7 @@ fn main() {
         let (mut feas, mut inf, mut fail) = (0, 0, 0);
         for i in &inst {
             let mut first = None;
+            let mark = cold.len();
             for r in 0..reps {
                 let t = Instant::now();
                 let o = solve(&i.problem, &i.f, None);
@@ -98,6 +105,17 @@ fn main() {
                     }
                     first = Some(o);
                 }
+            }
+            if verbose() {
+                let mut mine = cold[mark..].to_vec();
+                mine.sort_by(|a, b| a.total_cmp(b));
+                eprintln!(
+                    "N = {n}, a{} {:?}: cold median {:.3} ms, {} SCP iterations",
+                    i.agent,
+                    i.dir,
+                    pct(&mine, 50),
+                    first.as_ref().map_or(0, iterations)
+                );
             }
             let Some(Outcome::Feasible(s)) = first else {
                 continue;
