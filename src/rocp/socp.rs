@@ -26,7 +26,6 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use std::collections::HashMap;
 
 /// Index map of the variables, and the connectivity constraints the SOCP carries.
 #[derive(Clone, Debug)]
@@ -680,11 +679,13 @@ impl Carry {
             }
             x[lay.w(k)] = self.x[old.w(k + 1)];
         }
-        let by_key: HashMap<(Block, usize), &Group> =
-            self.groups.iter().map(|g| ((g.block, g.k), g)).collect();
+        // Both subproblems list their groups block by block in the same order, periods
+        // ascending within a block, so the counterparts are found in one forward scan (a
+        // group without one, or out of that order, gives up the shift).
+        let mut old_groups = self.groups.iter();
         let mut z = Vec::with_capacity(self.z.len());
         for g in groups {
-            let o = by_key.get(&(g.block, g.k + 1))?;
+            let o = old_groups.find(|o| o.block == g.block && o.k == g.k + 1)?;
             if o.len != g.len || z.len() != g.start {
                 return None;
             }
@@ -840,6 +841,19 @@ impl Socp {
                 _ => return None,
             }
         }
+        if std::env::var("XROWS").is_ok() {
+            eprintln!(
+                "rows n={} nvar={} eq={n_eq} nn={n_nn} socs={:?} groups={:?}",
+                lay.n,
+                lay.nvar,
+                socs,
+                data.groups
+                    .iter()
+                    .filter(|g| g.k == 2)
+                    .map(|g| (g.block, g.len))
+                    .collect::<Vec<_>>()
+            );
+        }
         let qp = ipm::Qp {
             nvar: lay.nvar,
             p: &pt,
@@ -872,6 +886,9 @@ impl Socp {
         };
         match ipm::solve_cached(&qp, &stages(lay), set, warm, &mut self.ipm_cache) {
             ipm::Outcome::Solved { x, z, iterations } => {
+                if std::env::var("XTR").is_ok() {
+                    eprintln!("  ipm {iterations}");
+                }
                 self.last = Some((x.clone(), z.clone()));
                 self.last_lambda = self.lambda;
                 self.last_groups.clone_from(&data.groups);
