@@ -275,3 +275,65 @@ fn deep_expressions_are_rejected_not_overflowing() {
     assert_eq!(c.eval([1.0, -2.0], &[]), [1.0, -2.0]);
     assert!(mitlc::dynamics::is_affine(&ok));
 }
+
+/// A value and its Jacobian in `x`.
+type ValueJacobian = ([f64; 2], [[f64; 2]; 2]);
+
+/// `Σ_i sin(c_i·x + x̄_0)` with `c_i = 0.1·(i + 1)`, its value and `∂/∂x` in closed form.
+fn sine_sum(m: usize) -> (DynExpr, impl Fn([f64; 2], [f64; 2]) -> ValueJacobian) {
+    let e = (0..m)
+        .map(|i| sin(add(mul(cst(0.1 * (i + 1) as f64), x()), nbr(0))))
+        .reduce(add)
+        .unwrap_or_else(|| cst(0.0));
+    let exact = move |x: [f64; 2], n: [f64; 2]| {
+        let (mut f, mut j) = ([0.0; 2], [[0.0; 2]; 2]);
+        for i in 0..m {
+            let c = 0.1 * (i + 1) as f64;
+            for r in 0..2 {
+                f[r] += (c * x[r] + n[r]).sin();
+                j[r][r] += c * (c * x[r] + n[r]).cos();
+            }
+        }
+        (f, j)
+    };
+    (e, exact)
+}
+
+#[test]
+fn tapes_of_every_register_file_size_evaluate_exactly() {
+    use mitlc::dynamics::tape::STACK_REGS;
+    let mut rng = Rng(11);
+    let mut tiers = [false; 3];
+    for m in [1, 2, 3, 8, 12, 15, 16, 17, 40] {
+        let (e, exact) = sine_sum(m);
+        let c = Compiled::new(&e, 1);
+        assert!(c.error().is_none(), "{m} terms: {:?}", c.error());
+        let tier = if c.len() <= 16 {
+            0
+        } else if c.len() <= STACK_REGS {
+            1
+        } else {
+            2
+        };
+        tiers[tier] = true;
+        for _ in 0..20 {
+            let (x, n) = (rng.point(-3.0, 3.0), rng.point(-3.0, 3.0));
+            let (f, j) = exact(x, n);
+            let (g, jx) = c.eval_jacobian_x(x, &[n]);
+            let v = c.eval(x, &[n]);
+            for r in 0..2 {
+                let tol = 1e-12 * m as f64;
+                assert!(
+                    (v[r] - f[r]).abs() <= tol,
+                    "{m} terms, len {}: value",
+                    c.len()
+                );
+                assert_eq!(g[r], v[r], "{m} terms: the dual pass's value");
+                for col in 0..2 {
+                    assert!((jx[r][col] - j[r][col]).abs() <= tol, "{m} terms: ∂f/∂x");
+                }
+            }
+        }
+    }
+    assert_eq!(tiers, [true; 3], "every register-file tier is exercised");
+}

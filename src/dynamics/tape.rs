@@ -285,12 +285,16 @@ impl Builder {
 /// Runs the tape over number type `T`. `input(0)` is `x`, `input(k + 1)` neighbour slot `k`.
 /// `regs.len() ≥ code.len()`; returns the output register.
 #[inline]
-fn run<T: Num>(code: &[Instr], regs: &mut [[T; 2]], input: impl Fn(usize) -> [T; 2]) -> [T; 2] {
+fn run<T: Num, R: Regs<T> + ?Sized>(
+    code: &[Instr],
+    regs: &mut R,
+    input: impl Fn(usize) -> [T; 2],
+) -> [T; 2] {
     let nan = T::cst(f64::NAN);
     let mut last = [nan, nan];
     for (i, ins) in code.iter().enumerate() {
-        // Operands always precede their use (SSA), so `get` never misses on a built tape.
-        let g = |r: u32| -> [T; 2] { regs.get(r as usize).copied().unwrap_or([nan, nan]) };
+        // Operands always precede their use (SSA), so a read never misses on a built tape.
+        let g = |r: u32| -> [T; 2] { regs.read(r) };
         let v = ins.vec;
         let out: [T; 2] = match ins.op {
             Op::Const(b) => {
@@ -354,9 +358,7 @@ fn run<T: Num>(code: &[Instr], regs: &mut [[T; 2]], input: impl Fn(usize) -> [T;
                 [s, s]
             }
         };
-        if let Some(slot) = regs.get_mut(i) {
-            *slot = out;
-        }
+        regs.write(i, out);
         last = out;
     }
     last
@@ -373,20 +375,57 @@ fn lanes<T: Copy>(vec: bool, f: impl Fn(usize) -> T) -> [T; 2] {
     }
 }
 
-/// Runs with a register file on the stack when the tape is short.
+/// A register file: `read` of a register an earlier instruction wrote, `write` of
+/// instruction `i`'s result.
+trait Regs<T> {
+    fn read(&self, r: u32) -> [T; 2];
+    fn write(&mut self, i: usize, v: [T; 2]);
+}
+
+/// A register file on the stack of `N` (a power of two) registers, for tapes of at most `N`
+/// instructions: indices are taken modulo `N`, which never changes a valid one and leaves no
+/// bounds check in the loop.
+struct Fixed<T, const N: usize>([[T; 2]; N]);
+
+impl<T: Copy, const N: usize> Regs<T> for Fixed<T, N> {
+    #[inline(always)]
+    fn read(&self, r: u32) -> [T; 2] {
+        self.0[(r as usize) & (N - 1)]
+    }
+    #[inline(always)]
+    fn write(&mut self, i: usize, v: [T; 2]) {
+        self.0[i & (N - 1)] = v;
+    }
+}
+
+/// A register file on the heap (long tapes), also the interval checks' inspectable one.
+impl<T: Num> Regs<T> for [[T; 2]] {
+    #[inline]
+    fn read(&self, r: u32) -> [T; 2] {
+        let nan = T::cst(f64::NAN);
+        self.get(r as usize).copied().unwrap_or([nan, nan])
+    }
+    #[inline]
+    fn write(&mut self, i: usize, v: [T; 2]) {
+        if let Some(slot) = self.get_mut(i) {
+            *slot = v;
+        }
+    }
+}
+
+/// Runs the tape with a register file on the stack when it is short (tiers, so that a short
+/// tape does not pay for initializing a large buffer).
 #[inline]
-fn with_regs<T: Num, R>(n: usize, f: impl FnOnce(&mut [[T; 2]]) -> R) -> R {
+fn run_tiered<T: Num>(code: &[Instr], input: impl Fn(usize) -> [T; 2]) -> [T; 2] {
+    const { assert!(STACK_REGS.is_power_of_two()) };
     let z = T::cst(0.0);
-    // Tiers, so that a short tape does not pay for initializing a large buffer.
+    let n = code.len();
     if n <= 16 {
-        let mut buf = [[z, z]; 16];
-        f(&mut buf[..n])
+        run(code, &mut Fixed([[z, z]; 16]), input)
     } else if n <= STACK_REGS {
-        let mut buf = [[z, z]; STACK_REGS];
-        f(&mut buf[..n])
+        run(code, &mut Fixed([[z, z]; STACK_REGS]), input)
     } else {
-        let mut v = vec![[z, z]; n];
-        f(&mut v)
+        run(code, &mut vec![[z, z]; n][..], input)
     }
 }
 
@@ -420,9 +459,7 @@ fn jacobians_k<V: Num, const K: usize>(
     let mut jacs = Vec::with_capacity(n_inputs);
     let mut first = 0;
     while first < n_inputs {
-        let out = with_regs::<Dual<V, K>, _>(code.len(), |regs| {
-            run(code, regs, |k| seeded::<V, K>(input(k), k, first))
-        });
+        let out = run_tiered(code, |k| seeded::<V, K>(input(k), k, first));
         if first == 0 {
             val = [out[0].v, out[1].v];
         }
@@ -542,15 +579,7 @@ impl Compiled {
         if self.error.is_some() {
             return [f64::NAN; 2];
         }
-        with_regs::<f64, _>(self.code.len(), |regs| {
-            run(&self.code, regs, |k| {
-                if k == 0 {
-                    x
-                } else {
-                    nbrs.get(k - 1).copied().unwrap_or([f64::NAN; 2])
-                }
-            })
-        })
+        run_tiered(&self.code, |k| Self::point_input(x, nbrs, k))
     }
 
     /// The input positions: 0 = x, k + 1 = neighbour slot k (NaN when missing).
@@ -577,10 +606,8 @@ impl Compiled {
         if self.error.is_some() {
             return ([f64::NAN; 2], [[f64::NAN; 2]; 2]);
         }
-        let out = with_regs::<Dual<f64, 2>, _>(self.code.len(), |regs| {
-            run(&self.code, regs, |k| {
-                seeded::<f64, 2>(Self::point_input(x, nbrs, k), k, 0)
-            })
+        let out = run_tiered(&self.code, |k| {
+            seeded::<f64, 2>(Self::point_input(x, nbrs, k), k, 0)
         });
         ([out[0].v, out[1].v], jac_of(out, 0))
     }
@@ -618,9 +645,7 @@ impl Compiled {
         if self.error.is_some() {
             return [Interval::ENTIRE.div(Interval::point(0.0)); 2];
         }
-        with_regs::<Interval, _>(self.icode.len(), |regs| {
-            run(&self.icode, regs, |k| interval_input(k, x, nbrs))
-        })
+        run_tiered(&self.icode, |k| interval_input(k, x, nbrs))
     }
 
     /// Sound enclosures of `f` and of its Jacobians over the box `x × nbrs`, by forward-mode
@@ -668,7 +693,7 @@ impl Compiled {
         for seed in 0..=self.n_neighbours {
             let z = Dual::<Interval, 2>::constant(Interval::point(0.0));
             let mut regs = vec![[z, z]; n];
-            run(&self.icode, &mut regs, |k| {
+            run(&self.icode, &mut regs[..], |k| {
                 seeded::<Interval, 2>(interval_input(k, x, nbrs), k, seed)
             });
             for (i, (r, ins)) in regs.iter().zip(&self.icode).enumerate() {
