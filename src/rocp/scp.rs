@@ -21,6 +21,14 @@ use std::time::Instant;
 /// subproblems).
 const KKT_TOL: f64 = 1e-5;
 
+/// The accepted step (in units of the full trust region, as `Trial::normalized`) up to which
+/// the next subproblem keeps the previous subproblem's Lagrangian Hessian, re-centred at the
+/// new iterate, instead of computing it anew (four perturbed RK4 steps per period). Chosen by
+/// measurement on `benches/rocp.rs`: up to 3e-2 the SOCPs and interior-point iterations of
+/// every horizon are the same as with a new Hessian every time (N = 12: 170 SOCPs, 1,517
+/// iterations) and the instructions fall 3.4 % (N = 12); at 0.1 the SOCPs grow (172).
+const HESSIAN_REUSE: f64 = 3e-2;
+
 thread_local! {
     /// The deadline of the solves on this thread ([`with_deadline`]).
     static DEADLINE: Cell<Option<Instant>> = const { Cell::new(None) };
@@ -758,6 +766,8 @@ struct Scp<'a> {
     /// Linearized slack of the accepted iterations whose trust region was inactive.
     stalled: Vec<f64>,
     pending_hessian: Option<Multipliers>,
+    /// The last accepted or rejected step, in units of the full trust region.
+    last_normalized: f64,
 }
 
 impl<'a> Scp<'a> {
@@ -810,6 +820,7 @@ impl<'a> Scp<'a> {
             iterations: 0,
             stalled: Vec::new(),
             pending_hessian: None,
+            last_normalized: f64::INFINITY,
         }
     }
 
@@ -819,7 +830,16 @@ impl<'a> Scp<'a> {
         let (p, model, lay) = (self.model.p, self.model, self.lay);
         self.iterations += 1;
         if let Some(m) = self.pending_hessian.take() {
-            socp.set_hessian(sqp_hessian(model, lay, &self.lins, &self.xs, &self.us, &m));
+            match socp.hessian().cloned() {
+                // After a short step the curvature is the last one's, re-centred at the new
+                // iterate (it moved by O(step)); see `HESSIAN_REUSE`.
+                Some(mut h) if self.last_normalized <= HESSIAN_REUSE => {
+                    h.xs.clone_from(&self.xs);
+                    h.us.clone_from(&self.us);
+                    socp.set_hessian(Some(h));
+                }
+                _ => socp.set_hessian(sqp_hessian(model, lay, &self.lins, &self.xs, &self.us, &m)),
+            }
         }
         let delta = (self.du_full * self.tau, self.dx_full * self.tau);
         let mut cand = match subproblem(
@@ -879,6 +899,7 @@ impl<'a> Scp<'a> {
         let xstep = max_diff(&self.xs, &cand.xs);
         // The step in units of the full trust region (shrinking starts from the step taken).
         let normalized = (step / self.du_full).max(xstep / self.dx_full);
+        self.last_normalized = normalized;
         if pred <= tiny || ratio >= 1e-4 || self.viol > self.tol_defect {
             let trial = Trial {
                 delta,
