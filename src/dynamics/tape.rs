@@ -290,8 +290,6 @@ fn run<T: Num, R: Regs<T> + ?Sized>(
     regs: &mut R,
     input: impl Fn(usize) -> [T; 2],
 ) -> [T; 2] {
-    let nan = T::cst(f64::NAN);
-    let mut last = [nan, nan];
     for (i, ins) in code.iter().enumerate() {
         // Operands always precede their use (SSA), so a read never misses on a built tape.
         let g = |r: u32| -> [T; 2] { regs.read(r) };
@@ -359,9 +357,17 @@ fn run<T: Num, R: Regs<T> + ?Sized>(
             }
         };
         regs.write(i, out);
-        last = out;
     }
-    last
+    // The output is the last instruction's register (read back rather than carried through
+    // the loop: a copy of every result kept on the stack cost a store-forwarding stall per
+    // instruction).
+    match code.len().checked_sub(1) {
+        Some(last) => regs.read(last as u32),
+        None => {
+            let nan = T::cst(f64::NAN);
+            [nan, nan]
+        }
+    }
 }
 
 /// Lane 0 always; lane 1 computed for a vector, copied for a scalar.
