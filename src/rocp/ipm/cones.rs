@@ -203,14 +203,22 @@ impl Scaling {
 
     /// Recomputes the scaling at `(s, z)`; false if either is not interior.
     pub fn update(&mut self, k: &Cones, s: &[f64], z: &[f64]) -> bool {
-        for i in 0..k.n_nn {
-            if !(s[i] > 0.0 && z[i] > 0.0) {
-                return false;
-            }
-            self.d[i] = (z[i] / s[i]).sqrt();
-            self.lambda[i] = s[i] * self.d[i];
+        let nn = k.n_nn;
+        let (Some(so), Some(zo)) = (s.get(..nn), z.get(..nn)) else {
+            return false;
+        };
+        if !so.iter().zip(zo).all(|(&a, &b)| a > 0.0 && b > 0.0) {
+            return false;
         }
-        let mut at = k.n_nn;
+        // Without the test inside, the loop vectorizes (its divisions and roots are the
+        // iteration's longest latency chain on the orthant).
+        let lanes = self.d[..nn].iter_mut().zip(&mut self.lambda[..nn]);
+        for ((d, l), (&si, &zi)) in lanes.zip(so.iter().zip(zo)) {
+            let di = (zi / si).sqrt();
+            *d = di;
+            *l = si * di;
+        }
+        let mut at = nn;
         for (c, &q) in k.socs.iter().enumerate() {
             let (sc, zc) = (&s[at..at + q], &z[at..at + q]);
             let (ss, zs) = (soc_res(sc), soc_res(zc));
