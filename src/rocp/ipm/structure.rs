@@ -38,8 +38,12 @@ pub struct Structure {
     pub rloc: Vec<usize>,
     pub rcol: Vec<usize>,
     pub rval: Vec<f64>,
-    /// The row of every entry (the same entries, for loops over all of them).
-    pub rrow: Vec<usize>,
+    /// The same entries by column (CSC): entries `[cptr[j], cptr[j+1])` of column `j`, in
+    /// row order, with their row, their CSR entry and their value.
+    pub cptr: Vec<usize>,
+    pub crow: Vec<usize>,
+    pub cent: Vec<usize>,
+    pub cval: Vec<f64>,
     /// Per inequality row `i`, the entries of `g_i g_iᵀ` as `(index into Structure::h, value)`
     /// at `[pptr[i], pptr[i+1])`: the row's rank-one term of `GᵀW²G`, in its stage's block.
     pub pptr: Vec<usize>,
@@ -101,6 +105,31 @@ type Csr = (Vec<usize>, Vec<usize>, Vec<f64>, Vec<usize>);
 
 /// The dynamics by stage: `(f, foff, eq, xoff)` of [`Structure`].
 type Dynamics = (Vec<f64>, Vec<usize>, Vec<usize>, Vec<usize>);
+
+/// The CSR entries `rptr`, `rcol` by column (`ncol` columns): `(cptr, crow, cent)` of
+/// [`Structure`], each column's entries in CSR order (so by row); `None` if a column index is
+/// out of range.
+type Csc = (Vec<usize>, Vec<usize>, Vec<usize>);
+fn by_column(rptr: &[usize], rcol: &[usize], ncol: usize) -> Option<Csc> {
+    let mut cptr = vec![0; ncol + 1];
+    for &c in rcol {
+        *cptr.get_mut(c.checked_add(1)?).filter(|_| c < ncol)? += 1;
+    }
+    for j in 0..ncol {
+        cptr[j + 1] += cptr[j];
+    }
+    let (mut crow, mut cent) = (vec![0; rcol.len()], vec![0; rcol.len()]);
+    let mut next = cptr.clone();
+    for (i, w) in rptr.windows(2).enumerate() {
+        for e in w[0]..w[1] {
+            let at = next.get_mut(*rcol.get(e)?)?;
+            *crow.get_mut(*at)? = i;
+            *cent.get_mut(*at)? = e;
+            *at += 1;
+        }
+    }
+    Some((cptr, crow, cent))
+}
 
 /// The inequality rows: `(rstage, rptr, rloc, rcol, rval, pptr, pairs)` of [`Structure`], and
 /// the entry of `A` behind every entry.
@@ -308,10 +337,8 @@ impl Structure {
         let (f, foff, eq, xoff) = dynamics(&sst, &eptr, &ecol, &eval)?;
         let (rstage, rptr, rloc, rcol, rval, pptr, pairs, rperm) =
             inequality_rows(&sqp, &sst, &hoff)?;
-        let mut rrow = vec![0; rcol.len()];
-        for (i, w) in rptr.windows(2).enumerate() {
-            rrow[w[0]..w[1]].fill(i);
-        }
+        let (cptr, crow, cent) = by_column(&rptr, &rcol, pos.len()).ok_or("column index")?;
+        let cval = cent.iter().map(|&e| rval[e]).collect();
         Ok(Structure {
             nst: st.nz.len(),
             nx: st.nx.clone(),
@@ -331,7 +358,10 @@ impl Structure {
             rloc,
             rcol,
             rval,
-            rrow,
+            cptr,
+            crow,
+            cent,
+            cval,
             pptr,
             pairs,
             eptr,
@@ -390,6 +420,9 @@ impl Structure {
         for (val, &i) in self.rval.iter_mut().zip(&self.rperm) {
             *val = qp.a[i].2;
         }
+        for (val, &e) in self.cval.iter_mut().zip(&self.cent) {
+            *val = self.rval[e];
+        }
         let mut at = 0;
         for w in self.rptr.windows(2) {
             for a in w[0]..w[1] {
@@ -402,18 +435,28 @@ impl Structure {
         Ok(())
     }
 
-    /// `out = G x` (the inequality rows).
+    /// `out = G x` (the inequality rows), row by row with the sum in a register: the same
+    /// additions in the same order as entry by entry into `out`, without a store and a load
+    /// of `out[r]` between two entries of a row.
     pub fn mul_g(&self, x: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
-        for ((&r, &c), &v) in self.rrow.iter().zip(&self.rcol).zip(&self.rval) {
-            out[r] += v * x[c];
+        for (o, w) in out.iter_mut().zip(self.rptr.windows(2)) {
+            let mut v = 0.0;
+            for (&c, &g) in self.rcol[w[0]..w[1]].iter().zip(&self.rval[w[0]..w[1]]) {
+                v += g * x[c];
+            }
+            *o = v;
         }
     }
 
-    /// `out += Gᵀ z`.
+    /// `out += Gᵀ z`, column by column (rows ascending: the additions into each `out[c]` of
+    /// a pass over the rows, in their order).
     pub fn add_gt(&self, z: &[f64], out: &mut [f64]) {
-        for ((&r, &c), &v) in self.rrow.iter().zip(&self.rcol).zip(&self.rval) {
-            out[c] += v * z[r];
+        for (o, w) in out.iter_mut().zip(self.cptr.windows(2)) {
+            let mut v = *o;
+            for (&r, &g) in self.crow[w[0]..w[1]].iter().zip(&self.cval[w[0]..w[1]]) {
+                v += g * z[r];
+            }
+            *o = v;
         }
     }
 
@@ -485,6 +528,48 @@ pub(super) mod tests {
         let q = (0..8).map(|_| rnd()).collect();
         let b = (0..row).map(|_| 1.0 + rnd().abs()).collect();
         (p, a, q, b, Stages { of, nx, nz })
+    }
+
+    /// `G x` and `out + Gᵀ z` by rows and by columns are, to the bit, the sums entry by entry
+    /// in CSR order (the order of the loops they replaced).
+    #[test]
+    fn the_row_and_column_products_equal_the_entry_by_entry_sums_to_the_bit() {
+        let socs = [3, 3, 3];
+        for seed in 1..20 {
+            let (p, a, q, b, st) = qp_data(seed, seed % 2 == 0);
+            let qp = Qp {
+                nvar: 8,
+                p: &p,
+                q: &q,
+                a: &a,
+                b: &b,
+                n_eq: 4,
+                n_nn: 3,
+                socs: &socs,
+            };
+            let s = Structure::new(&qp, &st).expect("structured");
+            let m = s.rptr.len() - 1;
+            let x: Vec<f64> = (0..8)
+                .map(|i| (seed as f64 + i as f64 * 0.37).sin())
+                .collect();
+            let z: Vec<f64> = (0..m)
+                .map(|i| (seed as f64 * 1.7 + i as f64).cos())
+                .collect();
+            let (mut gx, mut want_gx) = (vec![f64::NAN; m], vec![0.0; m]);
+            let base: Vec<f64> = (0..8).map(|i| 0.1 * i as f64 - 0.3).collect();
+            let (mut gtz, mut want_gtz) = (base.clone(), base);
+            for (i, w) in s.rptr.windows(2).enumerate() {
+                for e in w[0]..w[1] {
+                    want_gx[i] += s.rval[e] * x[s.rcol[e]];
+                    want_gtz[s.rcol[e]] += s.rval[e] * z[i];
+                }
+            }
+            s.mul_g(&x, &mut gx);
+            s.add_gt(&z, &mut gtz);
+            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&gx), bits(&want_gx), "seed {seed}: G x");
+            assert_eq!(bits(&gtz), bits(&want_gtz), "seed {seed}: Gᵀ z");
+        }
     }
 
     #[test]
