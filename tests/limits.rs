@@ -797,15 +797,16 @@ fn max_seconds_bounds_the_search_stage() {
 #[test]
 fn max_seconds_bounds_the_rocp_decisions() {
     let _one = one_timed_run_at_a_time();
-    // The 5 × 5 formation sampled at h = 0.00625 (160 samples per step): its candidate plan
-    // has 88 transitions, decided by the ROCP in a second or more after a search of a few
-    // hundredths. How long they take depends on the machine, so a first run (`--timings`, its
+    // The 5 × 5 formation sampled at h = 0.003125 (320 samples per step): its candidate plan
+    // has 88 transitions, decided by the ROCP in most of a second after a search of a few
+    // hundredths (at h = 0.00625 they took 0.37–0.40 s by 2026-12-24, too close to the 0.2 s
+    // floor below). How long they take depends on the machine, so a first run (`--timings`, its
     // validation stopped at 5 s) measures the search-and-ROCP stage; the second run is given
     // half of it, which falls inside the ROCP decisions, and must stop there, within 10 %.
     let src = std::fs::read_to_string(root().join("specs/formation_5x5.mitlsys"))
         .expect("spec")
-        .replace("sample = 0.25;", "sample = 0.00625;");
-    assert!(src.contains("sample = 0.00625;"));
+        .replace("sample = 0.25;", "sample = 0.003125;");
+    assert!(src.contains("sample = 0.003125;"));
     let stage = "while the ROCP decided the transitions of a candidate plan";
     let (code, e, secs) = synth_timed("formation_probe.mitlsys", &src, "5", &["--timings"]);
     assert_eq!(code, Some(1), "{e}");
