@@ -12,8 +12,9 @@
 use super::cones::Scaling;
 use super::structure::{offsets, Structure, MAXZ};
 
-/// In-place Cholesky `A = LLᵀ` of the `N × N` row-major block (lower triangle ← L); false if
-/// the block is not positive definite. `N` is a constant so that the compiler unrolls the
+/// In-place Cholesky `A = LLᵀ` of the `N × N` row-major block (lower triangle ← L, its
+/// diagonal stored inverted: the triangular solves then multiply, and a division's latency
+/// is off their dependency chains); false if the block is not positive definite. `N` is a constant so that the compiler unrolls the
 /// tiny loops ([`sized`] picks it).
 fn cholesky_n<const N: usize>(a: &mut [f64]) -> bool {
     let Some(a) = a.get_mut(..N * N) else {
@@ -27,9 +28,8 @@ fn cholesky_n<const N: usize>(a: &mut [f64]) -> bool {
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
-        let d = d.sqrt();
-        a[j * N + j] = d;
-        let inv = 1.0 / d;
+        let inv = 1.0 / d.sqrt();
+        a[j * N + j] = inv;
         for i in j + 1..N {
             let mut v = a[i * N + j];
             for k in 0..j {
@@ -51,7 +51,7 @@ fn forward_sub_n<const N: usize>(l: &[f64], b: &mut [f64]) -> bool {
         for k in 0..i {
             v -= l[i * N + k] * b[k];
         }
-        b[i] = v / l[i * N + i];
+        b[i] = v * l[i * N + i];
     }
     true
 }
@@ -66,7 +66,7 @@ fn back_sub_n<const N: usize>(l: &[f64], b: &mut [f64]) -> bool {
         for k in i + 1..N {
             v -= l[k * N + i] * b[k];
         }
-        b[i] = v / l[i * N + i];
+        b[i] = v * l[i * N + i];
     }
     true
 }
