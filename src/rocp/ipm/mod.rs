@@ -531,7 +531,7 @@ impl Solver<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::structure::tests::qp_data;
+    use super::structure::tests::{data_qp, qp_data};
     use super::*;
 
     /// A point strictly inside the cone of `k`, its entries drawn from `seed`.
@@ -559,19 +559,11 @@ mod tests {
     }
 
     fn fused_passes_at(seed: u64) {
-        let (p, a, q, b, st) = qp_data(seed, seed.is_multiple_of(2));
+        let data = qp_data(seed, seed.is_multiple_of(2));
         let socs = [3, 3, 3];
-        let qp = Qp {
-            nvar: 8,
-            p: &p,
-            q: &q,
-            a: &a,
-            b: &b,
-            n_eq: 4,
-            n_nn: 3,
-            socs: &socs,
-        };
-        let structure = Structure::new(&qp, &st).expect("structured");
+        let qp = data_qp(&data, &socs);
+        let (b, st) = (&data.3, &data.4);
+        let structure = Structure::new(&qp, st).expect("structured");
         let ric = Riccati::new(&structure);
         let mut solver = Solver {
             qp: &qp,

@@ -532,22 +532,28 @@ pub(super) mod tests {
 
     /// `G x` and `out + Gᵀ z` by rows and by columns are, to the bit, the sums entry by entry
     /// in CSR order (the order of the loops they replaced).
+    /// The QP of [`qp_data`]'s data: 8 variables, 4 equality rows, 3 orthant rows, then the
+    /// cones `socs`.
+    pub(in crate::rocp::ipm) fn data_qp<'a>(d: &'a Data, socs: &'a [usize]) -> Qp<'a> {
+        Qp {
+            nvar: 8,
+            p: &d.0,
+            q: &d.2,
+            a: &d.1,
+            b: &d.3,
+            n_eq: 4,
+            n_nn: 3,
+            socs,
+        }
+    }
+
     #[test]
     fn the_row_and_column_products_equal_the_entry_by_entry_sums_to_the_bit() {
         let socs = [3, 3, 3];
         for seed in 1..20 {
-            let (p, a, q, b, st) = qp_data(seed, seed % 2 == 0);
-            let qp = Qp {
-                nvar: 8,
-                p: &p,
-                q: &q,
-                a: &a,
-                b: &b,
-                n_eq: 4,
-                n_nn: 3,
-                socs: &socs,
-            };
-            let s = Structure::new(&qp, &st).expect("structured");
+            let data = qp_data(seed, seed % 2 == 0);
+            let (qp, st) = (data_qp(&data, &socs), &data.4);
+            let s = Structure::new(&qp, st).expect("structured");
             let m = s.rptr.len() - 1;
             let x: Vec<f64> = (0..8)
                 .map(|i| (seed as f64 + i as f64 * 0.37).sin())
