@@ -830,16 +830,20 @@ impl<'a> Scp<'a> {
         let (p, model, lay) = (self.model.p, self.model, self.lay);
         self.iterations += 1;
         if let Some(m) = self.pending_hessian.take() {
-            match socp.hessian().cloned() {
-                // After a short step the curvature is the last one's, re-centred at the new
-                // iterate (it moved by O(step)); see `HESSIAN_REUSE`.
-                Some(mut h) if self.last_normalized <= HESSIAN_REUSE => {
+            // After a short step the curvature is the last one's, re-centred at the new
+            // iterate (it moved by O(step)); see `HESSIAN_REUSE`.
+            let kept = (self.last_normalized <= HESSIAN_REUSE)
+                .then(|| socp.hessian().cloned())
+                .flatten();
+            let hess = match kept {
+                Some(mut h) => {
                     h.xs.clone_from(&self.xs);
                     h.us.clone_from(&self.us);
-                    socp.set_hessian(Some(h));
+                    Some(h)
                 }
-                _ => socp.set_hessian(sqp_hessian(model, lay, &self.lins, &self.xs, &self.us, &m)),
-            }
+                None => sqp_hessian(model, lay, &self.lins, &self.xs, &self.us, &m),
+            };
+            socp.set_hessian(hess);
         }
         let delta = (self.du_full * self.tau, self.dx_full * self.tau);
         let mut cand = match subproblem(
