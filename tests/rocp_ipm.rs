@@ -46,7 +46,7 @@ fn the_structured_method_solves_every_subproblem_to_clarabels_optimum() {
         ] {
             let (xs, us) = line(&p, u);
             let lins = linearize(&p, &f, &xs, &us);
-            let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+            let lay = layout_of(&p, &lins);
             p.solver.method = SocpMethod::Clarabel;
             let mut reference = Socp::new(lambda);
             let clarabel = reference.solve(&p, &lay, assemble(&p, &lay, &lins, &us, &xs, delta));
@@ -98,7 +98,7 @@ fn a_subproblem_the_structured_method_cannot_solve_is_decided_by_clarabel() {
         .expect("a direction");
     let (xs, us) = line(&p, [3.0 * p.umax, 0.0]);
     let lins = linearize(&p, &f, &xs, &us);
-    let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+    let lay = layout_of(&p, &lins);
     let mut socp = Socp::new(1e3);
     let r = socp.solve(&p, &lay, assemble(&p, &lay, &lins, &us, &xs, (1.0, 1.0)));
     assert!(
@@ -130,7 +130,7 @@ fn the_carried_point_shifted_by_one_period_meets_each_row_as_it_met_the_next_per
         let f = paper_coupling(i);
         let (xs, us) = line(&p, [1.0, -1.0]);
         let lins = linearize(&p, &f, &xs, &us);
-        let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+        let lay = layout_of(&p, &lins);
         let delta = (5.0, 0.5);
         let data = assemble(&p, &lay, &lins, &us, &xs, delta);
         let mut socp = Socp::new(1e3);

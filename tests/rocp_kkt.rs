@@ -8,7 +8,7 @@
 mod rocp_common;
 use mitlc::rocp::scp::cost_of;
 use mitlc::rocp::socp::{
-    active_links, assemble, kkt_residual, reweigh_slack_duals, Data, Layout, Socp, SocpResult,
+    assemble, kkt_residual, reweigh_slack_duals, Data, Layout, Socp, SocpResult,
 };
 use rocp_common::*;
 
@@ -21,7 +21,7 @@ fn the_kkt_residual_is_small_exactly_at_the_subproblems_own_linearization() {
         let f = paper_coupling(i);
         let (xs, us) = line(&p, [0.0; 2]);
         let lins = linearize(&p, &f, &xs, &us);
-        let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+        let lay = layout_of(&p, &lins);
         let delta = (4.0 * p.umax, 10.0);
         let data = assemble(&p, &lay, &lins, &us, &xs, delta);
         let mut socp = Socp::new(1e3);
@@ -88,7 +88,7 @@ fn reweighing_the_slack_duals_keeps_the_penalized_variables_stationary_at_a_new_
         let f = paper_coupling(i);
         let (xs, us) = line(&p, [0.0; 2]);
         let lins = linearize(&p, &f, &xs, &us);
-        let lay = Layout::new(p.horizon, lins[0].inner.len(), active_links(&p));
+        let lay = layout_of(&p, &lins);
         let delta = (4.0 * p.umax, 10.0);
         let (l1, l2) = (1e2, 8e2);
         let mut socp = Socp::new(l1);

@@ -7,6 +7,7 @@ use mitlc::geometry::{Grid, Hex};
 use mitlc::model::*;
 use mitlc::rational::{q, ratio};
 use mitlc::rocp::discretize::{rk4_step, Lin};
+use mitlc::rocp::socp::{active_links, Layout};
 use mitlc::rocp::{build, Problem, Tightening};
 use mitlc::span::Span;
 
@@ -221,6 +222,13 @@ pub fn linearize(p: &Problem, f: &Paper, xs: &[[f64; 2]], us: &[[f64; 2]]) -> Ve
     (0..us.len())
         .map(|k| Lin::of(&rk4_step(f, &p.nbr_pos, xs[k], us[k], p.h, 4), xs[k], us[k]))
         .collect()
+}
+
+/// The subproblem layout of `p` linearized as `lins` (its interior checks) with the links the
+/// corridor does not imply.
+pub fn layout_of(p: &Problem, lins: &[Lin]) -> Layout {
+    let inner = lins.first().map_or(0, |l| l.inner.len());
+    Layout::new(p.horizon, inner, active_links(p))
 }
 
 /// The straight line from x0 to x_des (states x_0..x_N) with every input `u`.
