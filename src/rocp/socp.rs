@@ -841,19 +841,6 @@ impl Socp {
                 _ => return None,
             }
         }
-        if std::env::var("XROWS").is_ok() {
-            eprintln!(
-                "rows n={} nvar={} eq={n_eq} nn={n_nn} socs={:?} groups={:?}",
-                lay.n,
-                lay.nvar,
-                socs,
-                data.groups
-                    .iter()
-                    .filter(|g| g.k == 2)
-                    .map(|g| (g.block, g.len))
-                    .collect::<Vec<_>>()
-            );
-        }
         let qp = ipm::Qp {
             nvar: lay.nvar,
             p: &pt,
@@ -886,9 +873,6 @@ impl Socp {
         };
         match ipm::solve_cached(&qp, &stages(lay), set, warm, &mut self.ipm_cache) {
             ipm::Outcome::Solved { x, z, iterations } => {
-                if std::env::var("XTR").is_ok() {
-                    eprintln!("  ipm {iterations}");
-                }
                 self.last = Some((x.clone(), z.clone()));
                 self.last_lambda = self.lambda;
                 self.last_groups.clone_from(&data.groups);
