@@ -87,27 +87,44 @@ impl Cones {
 
     /// `min(max_step(v, dv, cap), max_step(w, dw, cap))`, both in one pass over the rows
     /// (the same values as the two calls).
+    ///
+    /// The orthant's part is the minimum of the ratios `−x/d` over the rows with `d < 0`,
+    /// taken without a branch on the data (every ratio is computed and selected, in
+    /// `LANES` running minima): a branch per row on the sign of `d` is mispredicted about
+    /// every other row.
     pub fn max_step2(&self, (v, dv): (&[f64], &[f64]), (w, dw): (&[f64], &[f64]), cap: f64) -> f64 {
-        let step = |a: f64, x: f64, d: f64| {
-            if d < 0.0 && -x > a * d {
-                -x / d
-            } else {
-                a
-            }
-        };
-        let (mut av, mut aw) = (cap, cap);
+        const LANES: usize = 8;
+        let ratio = |x: f64, d: f64| if d < 0.0 { -x / d } else { f64::INFINITY };
+        let lower = |m: f64, r: f64| if r < m { r } else { m };
         let n = self.n_nn;
-        for (((&x, &d), &y), &e) in v[..n].iter().zip(&dv[..n]).zip(&w[..n]).zip(&dw[..n]) {
-            av = step(av, x, d);
-            aw = step(aw, y, e);
+        let whole = n - n % LANES;
+        let mut m = [cap; LANES];
+        let chunks = v[..whole]
+            .chunks_exact(LANES)
+            .zip(dv[..whole].chunks_exact(LANES))
+            .zip(
+                w[..whole]
+                    .chunks_exact(LANES)
+                    .zip(dw[..whole].chunks_exact(LANES)),
+            );
+        for ((x, d), (y, e)) in chunks {
+            for j in 0..LANES {
+                m[j] = lower(m[j], ratio(x[j], d[j]));
+                m[j] = lower(m[j], ratio(y[j], e[j]));
+            }
+        }
+        let mut a = m.iter().fold(cap, |a, &r| lower(a, r));
+        for i in whole..n {
+            a = lower(a, ratio(v[i], dv[i]));
+            a = lower(a, ratio(w[i], dw[i]));
         }
         let mut at = self.n_nn;
         for &q in &self.socs {
-            av = av.min(soc_step(&v[at..at + q], &dv[at..at + q]));
-            aw = aw.min(soc_step(&w[at..at + q], &dw[at..at + q]));
+            a = a.min(soc_step(&v[at..at + q], &dv[at..at + q]));
+            a = a.min(soc_step(&w[at..at + q], &dw[at..at + q]));
             at += q;
         }
-        av.max(0.0).min(aw.max(0.0))
+        a.max(0.0)
     }
 
     /// The smallest `t` with `v + t e` in the cone (`e`: the identity).
@@ -145,31 +162,32 @@ impl Cones {
 
 /// The first `α > 0` where `x + α d` leaves the second-order cone (∞ if never; `x` interior):
 /// the first positive root of `(x₀ + αd₀)² − ‖x₁ + αd₁‖² = aα² + bα + c`, `c > 0`.
+///
+/// Written with selects instead of branches on the data (the roots' signs are mispredicted
+/// often); the values are those of the root-by-root tests.
 fn soc_step(x: &[f64], d: &[f64]) -> f64 {
+    let positive = |r: f64| if r > 0.0 { r } else { f64::INFINITY };
     let a = soc_res(d);
     let b = 2.0 * (x[0] * d[0] - (1..x.len()).map(|i| x[i] * d[i]).sum::<f64>());
     let c = soc_res(x).max(0.0);
-    let mut first = f64::INFINITY;
-    if a == 0.0 {
-        if b < 0.0 {
-            first = -c / b;
-        }
+    // With a = 0 the discriminant is b² and t = −b: the one root −c/b (a root only when
+    // b < 0), and t/a is ±∞ or NaN, neither positive and finite.
+    let disc = b * b - 4.0 * a * c;
+    let sq = disc.max(0.0).sqrt();
+    let t = -0.5 * (b + if b >= 0.0 { sq } else { -sq });
+    let r1 = positive(t / a);
+    let r2 = positive(if t != 0.0 { c / t } else { f64::INFINITY });
+    let roots = if disc >= 0.0 || a == 0.0 {
+        r1.min(r2)
     } else {
-        let disc = b * b - 4.0 * a * c;
-        if disc >= 0.0 {
-            let sq = disc.sqrt();
-            let t = -0.5 * (b + if b >= 0.0 { sq } else { -sq });
-            for r in [t / a, if t != 0.0 { c / t } else { f64::INFINITY }] {
-                if r > 0.0 && r < first {
-                    first = r;
-                }
-            }
-        }
-    }
-    if d[0] < 0.0 {
-        first = first.min(-x[0] / d[0]);
-    }
-    first
+        f64::INFINITY
+    };
+    let apex = if d[0] < 0.0 {
+        -x[0] / d[0]
+    } else {
+        f64::INFINITY
+    };
+    roots.min(apex)
 }
 
 /// The Nesterov-Todd scaling `W` at an interior pair `(s, z)`, `W s = W⁻¹ z = λ`: `d[i] =
@@ -399,5 +417,108 @@ mod tests {
         // Each bound binds in its own vector: z's orthant row 1 (0.1 − 3α) first here.
         let a = k.max_step2((&S, &ds), (&Z, &dz), f64::INFINITY);
         assert!((a - 0.1 / 3.0).abs() < 1e-15, "{a}");
+    }
+
+    /// The step of one second-order cone as it was written root by root, with branches.
+    fn soc_step_by_roots(x: &[f64], d: &[f64]) -> f64 {
+        let a = soc_res(d);
+        let b = 2.0 * (x[0] * d[0] - (1..x.len()).map(|i| x[i] * d[i]).sum::<f64>());
+        let c = soc_res(x).max(0.0);
+        let mut first = f64::INFINITY;
+        if a == 0.0 {
+            if b < 0.0 {
+                first = -c / b;
+            }
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc >= 0.0 {
+                let sq = disc.sqrt();
+                let t = -0.5 * (b + if b >= 0.0 { sq } else { -sq });
+                for r in [t / a, if t != 0.0 { c / t } else { f64::INFINITY }] {
+                    if r > 0.0 && r < first {
+                        first = r;
+                    }
+                }
+            }
+        }
+        if d[0] < 0.0 {
+            first = first.min(-x[0] / d[0]);
+        }
+        first
+    }
+
+    /// A deterministic sequence in (−1, 1).
+    fn wave(i: usize, seed: f64) -> f64 {
+        ((i as f64 + 1.0) * seed).sin()
+    }
+
+    /// The branch-free step lengths equal, to the bit, the row-by-row minimum and the
+    /// root-by-root cone steps, over orthants longer and shorter than the running minima's
+    /// lanes and over cone directions with `a = 0` (on the cone's boundary direction), `b = 0`
+    /// and no crossing at all.
+    #[test]
+    fn the_branch_free_steps_equal_the_row_by_row_ones_to_the_bit() {
+        for (seed, n_nn) in [
+            (0.7, 0),
+            (1.3, 5),
+            (2.9, 8),
+            (0.37, 37),
+            (5.1, 64),
+            (3.3, 101),
+        ] {
+            let k = Cones {
+                n_nn,
+                socs: vec![3, 4, 3],
+            };
+            let m = k.dim();
+            let mut v: Vec<f64> = (0..m).map(|i| 0.1 + wave(i, seed).abs()).collect();
+            let mut w: Vec<f64> = (0..m).map(|i| 0.2 + wave(i, seed + 0.5).abs()).collect();
+            let dv: Vec<f64> = (0..m).map(|i| 3.0 * wave(i, 2.0 * seed)).collect();
+            let dw: Vec<f64> = (0..m).map(|i| 2.0 * wave(i, seed + 1.1)).collect();
+            let mut at = n_nn;
+            for &q in &k.socs {
+                for u in [&mut v, &mut w] {
+                    let n1 = u[at + 1..at + q].iter().map(|a| a * a).sum::<f64>().sqrt();
+                    u[at] = n1 + 0.3;
+                }
+                at += q;
+            }
+            for cap in [1e-3, 1.0, f64::INFINITY] {
+                let mut want = cap;
+                for i in 0..n_nn {
+                    for (x, d) in [(v[i], dv[i]), (w[i], dw[i])] {
+                        if d < 0.0 {
+                            want = want.min(-x / d);
+                        }
+                    }
+                }
+                let mut at = n_nn;
+                for &q in &k.socs {
+                    want = want.min(soc_step_by_roots(&v[at..at + q], &dv[at..at + q]));
+                    want = want.min(soc_step_by_roots(&w[at..at + q], &dw[at..at + q]));
+                    at += q;
+                }
+                let got = k.max_step2((&v, &dv), (&w, &dw), cap);
+                assert_eq!(
+                    got.to_bits(),
+                    want.max(0.0).to_bits(),
+                    "{seed} {n_nn} {cap}"
+                );
+            }
+        }
+        let x = [2.0, 0.6, -0.8];
+        for d in [
+            [1.0, 1.0, 0.0],   // a = 0, b < 0: one root
+            [1.0, -1.0, 0.0],  // a = 0, b > 0: none
+            [-1.0, 0.6, -0.8], // a = 0 leaving through the apex
+            [0.0, 0.8, 0.6],   // b = 0
+            [3.0, 0.1, 0.1],   // inside the cone's direction: no crossing
+            [0.1, 2.0, -1.0],  // crossing
+            [-0.5, -3.0, 4.0], // crossing, d₀ < 0
+            [0.0, 0.0, 0.0],
+        ] {
+            let (got, want) = (soc_step(&x, &d), soc_step_by_roots(&x, &d));
+            assert_eq!(got.to_bits(), want.to_bits(), "{d:?}: {got} vs {want}");
+        }
     }
 }
