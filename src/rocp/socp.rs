@@ -73,8 +73,8 @@ impl Layout {
 }
 
 /// The stage structure of the variables for [`ipm`]: stage k in 0..=N holds `x_k` (its state,
-/// k ≥ 1), then `u_k, s⁺_k, s⁻_k, σ_k` (k < N) and `w_{k−1}` (k ≥ 1, the trust-region excess
-/// of `x_k`). Every row of the SOCP lies within one stage, the dynamics lead from stage k to
+/// k ≥ 1), then `u_k, s⁺_k, σ_k` (k < N), `w_{k−1}` (k ≥ 1, the trust-region excess of
+/// `x_k`) and `s⁻_k` (k < N). Every row of the SOCP lies within one stage, the dynamics lead from stage k to
 /// k + 1, and `P`'s blocks are the stages' `(x_k, u_k)`.
 pub fn stages(lay: &Layout) -> ipm::Stages {
     let n = lay.n;
@@ -98,15 +98,19 @@ pub fn stages(lay: &Layout) -> ipm::Stages {
             for c in 0..2 {
                 put(lay.sp(k, c), &mut at);
             }
-            for c in 0..2 {
-                put(lay.sn(k, c), &mut at);
-            }
             if lay.mid {
                 put(lay.sig(k), &mut at);
             }
         }
         if k >= 1 {
             put(lay.w(k - 1), &mut at);
+        }
+        // The dynamics slacks s⁻ last: each mirrors its s⁺ (the interior-point method's Riccati
+        // pass keeps their difference alone, `ipm::structure`'s mirrored pairs).
+        if k < n {
+            for c in 0..2 {
+                put(lay.sn(k, c), &mut at);
+            }
         }
         nz.push(at);
     }

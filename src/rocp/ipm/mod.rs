@@ -227,7 +227,10 @@ pub fn solve_cached(
     };
     let (structure, ric) = match refreshed {
         Some(s) => {
-            let ric = cache.riccati.take().unwrap_or_else(|| Riccati::new(&s));
+            let ric = match cache.riccati.take() {
+                Some(r) if r.fits(&s) => r,
+                _ => Riccati::new(&s),
+            };
             (s, ric)
         }
         None => match Structure::new(qp, st) {

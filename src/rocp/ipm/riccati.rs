@@ -72,18 +72,22 @@ fn back_sub_n<const N: usize>(l: &[f64], b: &mut [f64]) -> bool {
 }
 
 /// One stage's elimination of its non-state variables from its block `q` (`nz × nz`,
-/// `nz = nx + NV`): `Q_vv = LLᵀ` into `l`, `M = L⁻¹Q_vx` into `mm` (`NV × nx`),
-/// `P = Q_xx − MᵀM` into `p`; false if `Q_vv` is not positive definite.
+/// `nz = nx + NV`, rows `stride` apart): `Q_vv = LLᵀ` into `l`, `M = L⁻¹Q_vx` into `mm`
+/// (`NV × nx`), `P = Q_xx − MᵀM` into `p`; false if `Q_vv` is not positive definite.
 fn eliminate_n<const NV: usize>(
     q: &[f64],
+    stride: usize,
     nx: usize,
     l: &mut [f64],
     mm: &mut [f64],
     p: &mut [f64],
 ) -> bool {
     let nz = nx + NV;
+    if nz == 0 || stride < nz {
+        return false;
+    }
     let (Some(q), Some(l), Some(mm), Some(p)) = (
-        q.get(..nz * nz),
+        q.get(..(nz - 1) * stride + nz),
         l.get_mut(..NV * NV),
         mm.get_mut(..NV * nx),
         p.get_mut(..nx * nx),
@@ -91,7 +95,7 @@ fn eliminate_n<const NV: usize>(
         return false;
     };
     for i in 0..NV {
-        let row = (nx + i) * nz + nx;
+        let row = (nx + i) * stride + nx;
         l[i * NV..(i + 1) * NV].copy_from_slice(&q[row..row + NV]);
     }
     if !cholesky_n::<NV>(l) {
@@ -100,7 +104,7 @@ fn eliminate_n<const NV: usize>(
     for c in 0..nx {
         let mut col = [0.0; NV];
         for i in 0..NV {
-            col[i] = q[(nx + i) * nz + c];
+            col[i] = q[(nx + i) * stride + c];
         }
         if !forward_sub_n::<NV>(l, &mut col) {
             return false;
@@ -111,7 +115,7 @@ fn eliminate_n<const NV: usize>(
     }
     for r in 0..nx {
         for c in r..nx {
-            let mut v = q[r * nz + c];
+            let mut v = q[r * stride + c];
             for i in 0..NV {
                 v -= mm[i * nx + r] * mm[i * nx + c];
             }
@@ -174,11 +178,15 @@ pub struct Riccati {
     pv: Vec<f64>,
     kv: Vec<f64>,
     voff: Vec<usize>,
+    /// The stages' reduced sizes it was made for (`Structure::nzr`), and the two curvatures
+    /// `(D_i, D_j)` of every mirrored pair at the last factorization.
+    nzr: Vec<usize>,
+    md: Vec<(f64, f64)>,
 }
 
 impl Riccati {
     pub fn new(st: &Structure) -> Riccati {
-        let nv = |k: usize| st.nz[k] - st.nx[k];
+        let nv = |k: usize| st.nzr[k] - st.nx[k];
         let loff = offsets((0..st.nst).map(|k| nv(k) * nv(k)));
         let koff = offsets((0..st.nst).map(|k| nv(k) * st.nx[k]));
         let poff = offsets((0..st.nst).map(|k| st.nx[k] * st.nx[k]));
@@ -194,7 +202,14 @@ impl Riccati {
             koff,
             poff,
             voff,
+            nzr: st.nzr.clone(),
+            md: vec![(0.0, 0.0); st.mirror.len()],
         }
+    }
+
+    /// Whether this workspace has the sizes of `st`'s (reduced) stages.
+    pub fn fits(&self, st: &Structure) -> bool {
+        self.nzr == st.nzr && self.md.len() == st.mirror.len() && self.q.len() == st.h.len()
     }
 
     /// Every stage's block of `P + GᵀW²G` into `self.q`.
@@ -245,14 +260,17 @@ impl Riccati {
     /// Factors the Newton matrix at the scaling `sc`; false if a block is not positive definite.
     pub fn factor(&mut self, st: &Structure, sc: &Scaling) -> bool {
         self.hessian_blocks(st, sc);
+        if !self.merge_mirrors(st) {
+            return false;
+        }
         for k in (0..st.nst).rev() {
-            let (nx, nz) = (st.nx[k], st.nz[k]);
-            let nv = nz - nx;
+            let (nx, nz, nzr) = (st.nx[k], st.nz[k], st.nzr[k]);
+            let nv = nzr - nx;
             let off = st.hoff[k];
             if k + 1 < st.nst {
                 let (nxn, po) = (st.nx[k + 1], self.poff[k + 1]);
                 let (q, p) = (&mut self.q[off..off + nz * nz], &self.p[po..po + nxn * nxn]);
-                if !add_ftpf(q, &st.f[st.foff[k]..], p, nxn, nz) {
+                if !add_ftpf(q, &st.f[st.foff[k]..], p, nxn, (nzr, nz)) {
                     return false;
                 }
             }
@@ -260,8 +278,28 @@ impl Riccati {
             let l = &mut self.l[self.loff[k]..self.loff[k] + nv * nv];
             let mm = &mut self.k[self.koff[k]..self.koff[k] + nv * nx];
             let p = &mut self.p[self.poff[k]..self.poff[k] + nx * nx];
-            if !sized!(nv, eliminate_n(q, nx, l, mm, p)) {
+            if !sized!(nv, eliminate_n(q, nz, nx, l, mm, p)) {
                 return false;
+            }
+        }
+        true
+    }
+
+    /// Every mirrored pair `(i, j)` of a stage leaves `δ = z_i − z_j` in place of `z_i`:
+    /// minimizing `½D_i z_i² + ½D_j z_j²` at a fixed difference gives it the curvature
+    /// `D_i D_j / (D_i + D_j)` (`md` keeps `D_i`, `D_j` for the solve); false if a curvature
+    /// is not positive.
+    fn merge_mirrors(&mut self, st: &Structure) -> bool {
+        for k in 0..st.nst {
+            let (n, off) = (st.nz[k], st.hoff[k]);
+            for m in st.mptr[k]..st.mptr[k + 1] {
+                let (i, j) = st.mirror[m];
+                let (di, dj) = (self.q[off + i * n + i], self.q[off + j * n + j]);
+                if !(di > 0.0 && dj > 0.0 && (di + dj).is_finite()) {
+                    return false;
+                }
+                self.md[m] = (di, dj);
+                self.q[off + i * n + i] = di * dj / (di + dj);
             }
         }
         true
@@ -279,10 +317,16 @@ impl Riccati {
         dy: &mut [f64],
     ) -> bool {
         for k in (0..st.nst).rev() {
-            let (nx, nz) = (st.nx[k], st.nz[k]);
-            let nv = nz - nx;
+            let (nx, nz, nzr) = (st.nx[k], st.nz[k], st.nzr[k]);
+            let nv = nzr - nx;
             let mut qz = [0.0; MAXZ];
-            qz[..nz].copy_from_slice(&g[st.voff[k]..st.voff[k] + nz]);
+            let gk = &g[st.voff[k]..st.voff[k] + nz];
+            qz[..nzr].copy_from_slice(&gk[..nzr]);
+            // The pair's linear term in δ: (D_j g_i − D_i g_j) / (D_i + D_j).
+            for m in st.mptr[k]..st.mptr[k + 1] {
+                let ((i, j), (di, dj)) = (st.mirror[m], self.md[m]);
+                qz[i] = (dj * gk[i] - di * gk[j]) / (di + dj);
+            }
             if k + 1 < st.nst {
                 // qz += F_kᵀ (P_{k+1} c_k + p_{k+1}).
                 let (nxn, xo) = (st.nx[k + 1], st.xoff[k + 1]);
@@ -293,13 +337,13 @@ impl Riccati {
                     for j in 0..nxn {
                         t += p[r * nxn + j] * c[st.eq[xo + j]];
                     }
-                    for (q, &fv) in qz[..nz].iter_mut().zip(&f[r * nz..(r + 1) * nz]) {
+                    for (q, &fv) in qz[..nzr].iter_mut().zip(&f[r * nz..r * nz + nzr]) {
                         *q += fv * t;
                     }
                 }
             }
             let kv = &mut self.kv[self.voff[k]..self.voff[k] + nv];
-            kv.copy_from_slice(&qz[nx..nz]);
+            kv.copy_from_slice(&qz[nx..nzr]);
             if !forward_sub(&self.l[self.loff[k]..], nv, kv) {
                 return false;
             }
@@ -314,8 +358,8 @@ impl Riccati {
         }
         let mut x = [0.0; MAXZ];
         for k in 0..st.nst {
-            let (nx, nz) = (st.nx[k], st.nz[k]);
-            let nv = nz - nx;
+            let (nx, nz, nzr) = (st.nx[k], st.nz[k], st.nzr[k]);
+            let nv = nzr - nx;
             let mm = &self.k[self.koff[k]..];
             let mut z = [0.0; MAXZ];
             z[..nx].copy_from_slice(&x[..nx]);
@@ -326,16 +370,15 @@ impl Riccati {
                 }
                 z[nx + i] = -v;
             }
-            if !back_sub(&self.l[self.loff[k]..], nv, &mut z[nx..nz]) {
+            if !back_sub(&self.l[self.loff[k]..], nv, &mut z[nx..nzr]) {
                 return false;
             }
-            dx[st.voff[k]..st.voff[k] + nz].copy_from_slice(&z[..nz]);
             if k + 1 < st.nst {
                 let (nxn, xo) = (st.nx[k + 1], st.xoff[k + 1]);
                 let f = &st.f[st.foff[k]..];
                 for r in 0..nxn {
                     let mut v = c[st.eq[xo + r]];
-                    for (&fv, &zi) in f[r * nz..(r + 1) * nz].iter().zip(&z[..nz]) {
+                    for (&fv, &zi) in f[r * nz..r * nz + nzr].iter().zip(&z[..nzr]) {
                         v += fv * zi;
                     }
                     x[r] = v;
@@ -349,32 +392,54 @@ impl Riccati {
                     dy[st.eq[xo + r]] = -grad;
                 }
             }
+            // Each pair from its difference: z_i = (D_j δ − g_i − g_j) / (D_i + D_j).
+            let gk = &g[st.voff[k]..st.voff[k] + nz];
+            for m in st.mptr[k]..st.mptr[k + 1] {
+                let ((i, j), (di, dj)) = (st.mirror[m], self.md[m]);
+                let delta = z[i];
+                z[i] = (dj * delta - gk[i] - gk[j]) / (di + dj);
+                z[j] = z[i] - delta;
+            }
+            dx[st.voff[k]..st.voff[k] + nz].copy_from_slice(&z[..nz]);
         }
         true
     }
 }
 
-/// `q += Fᵀ P F` (`F`: `nxn × NZ` at the start of `f`, `P`: `nxn × nxn`, `q`: `NZ × NZ`),
-/// one row of `P F` at a time; false if a slice is too short.
-fn add_ftpf_n<const NZ: usize>(q: &mut [f64], f: &[f64], p: &[f64], nxn: usize) -> bool {
-    let (Some(q), Some(f), Some(p)) = (q.get_mut(..NZ * NZ), f.get(..nxn * NZ), p.get(..nxn * nxn))
-    else {
+/// `q += Fᵀ P F` on the first `NZ` variables (`F`: `nxn` rows `stride` apart at the start
+/// of `f`, `P`: `nxn × nxn`, `q`: rows `stride` apart), one row of `P F` at a time; false if
+/// a slice is too short.
+fn add_ftpf_n<const NZ: usize>(
+    q: &mut [f64],
+    f: &[f64],
+    p: &[f64],
+    nxn: usize,
+    stride: usize,
+) -> bool {
+    if NZ == 0 || stride < NZ || nxn == 0 {
+        return true;
+    }
+    let (Some(q), Some(f), Some(p)) = (
+        q.get_mut(..(NZ - 1) * stride + NZ),
+        f.get(..(nxn - 1) * stride + NZ),
+        p.get(..nxn * nxn),
+    ) else {
         return false;
     };
     for r in 0..nxn {
         let mut pf = [0.0; NZ];
         for j in 0..nxn {
             let prj = p[r * nxn + j];
-            let fj = &f[j * NZ..j * NZ + NZ];
+            let fj = &f[j * stride..j * stride + NZ];
             for i in 0..NZ {
                 pf[i] += prj * fj[i];
             }
         }
-        let fr = &f[r * NZ..r * NZ + NZ];
+        let fr = &f[r * stride..r * stride + NZ];
         for a in 0..NZ {
             let fa = fr[a];
             if fa != 0.0 {
-                let qa = &mut q[a * NZ..a * NZ + NZ];
+                let qa = &mut q[a * stride..a * stride + NZ];
                 for b in 0..NZ {
                     qa[b] += fa * pf[b];
                 }
@@ -384,6 +449,143 @@ fn add_ftpf_n<const NZ: usize>(q: &mut [f64], f: &[f64], p: &[f64], nxn: usize) 
     true
 }
 
-fn add_ftpf(q: &mut [f64], f: &[f64], p: &[f64], nxn: usize, nz: usize) -> bool {
-    sized!(nz, add_ftpf_n(q, f, p, nxn))
+fn add_ftpf(q: &mut [f64], f: &[f64], p: &[f64], nxn: usize, (nzr, nz): (usize, usize)) -> bool {
+    sized!(nzr, add_ftpf_n(q, f, p, nxn, nz))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::cones::Scaling;
+    use super::super::structure::Structure;
+    use super::super::{Qp, Stages};
+    use super::Riccati;
+
+    /// Three stages with elastic dynamics `x_{k+1} = A x_k + B u_k + s⁺_k − s⁻_k` (stage k < 2
+    /// holds `x_k` (k ≥ 1), `u_k`, `s⁺_k`, then `s⁻_k`; stage 2 holds `x_2`), sign rows on the
+    /// slacks, a box row per input and a cone on `x_1`; `P` diagonal on the states and inputs,
+    /// and, with `couple`, a coupling of size `couple` between `u_0` and `s⁻_0` (any
+    /// coupling, however small, keeps that pair from being mirrored).
+    type Data = (
+        Vec<(usize, usize, f64)>,
+        Vec<(usize, usize, f64)>,
+        Vec<f64>,
+        Vec<f64>,
+        Stages,
+        usize,
+    );
+
+    fn elastic(seed: u64, couple: Option<f64>) -> Data {
+        let mut state = seed;
+        let mut rnd = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let (nx, nz) = (vec![0, 2, 2], vec![6, 8, 2]);
+        let voff = [0, 6, 14, 16];
+        let of: Vec<(usize, usize)> = (0..3)
+            .flat_map(|k| (0..nz[k]).map(move |i| (k, i)))
+            .collect();
+        let var = |k: usize, i: usize| voff[k] + i;
+        let (mut a, mut row) = (Vec::new(), 0);
+        for k in 0..2 {
+            let x0 = nx[k];
+            for r in 0..2 {
+                a.push((row, var(k + 1, r), 1.0));
+                for i in 0..nx[k] + 2 {
+                    a.push((row, var(k, i), rnd()));
+                }
+                a.push((row, var(k, x0 + 2 + r), -1.0));
+                a.push((row, var(k, x0 + 4 + r), 1.0));
+                row += 1;
+            }
+        }
+        let n_eq = row;
+        for k in 0..2 {
+            let x0 = nx[k];
+            for i in 0..4 {
+                a.push((row, var(k, x0 + 2 + i), -1.0));
+                row += 1;
+            }
+            a.push((row, var(k, x0), 1.0 + 0.1 * rnd()));
+            row += 1;
+        }
+        let n_nn = row - n_eq;
+        for r in 1..3 {
+            a.push((row + r, var(1, r - 1), -1.0));
+        }
+        row += 3;
+        let mut p = Vec::new();
+        for k in 0..3 {
+            for i in 0..nx[k] + if k < 2 { 2 } else { 0 } {
+                p.push((var(k, i), var(k, i), 1.0 + rnd().abs()));
+            }
+        }
+        if let Some(c) = couple {
+            p.push((var(0, 0), var(0, 4), c));
+        }
+        let q = (0..16).map(|_| rnd()).collect();
+        let b = (0..row).map(|_| 1.0 + rnd().abs()).collect();
+        (p, a, q, b, Stages { of, nx, nz }, n_nn)
+    }
+
+    /// The Newton direction `(dx, dy)` at an interior point drawn from `seed`, and the
+    /// structure's mirrored pairs.
+    fn direction(d: &Data, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<(usize, usize)>) {
+        let socs = [3];
+        let qp = Qp {
+            nvar: 16,
+            p: &d.0,
+            q: &d.2,
+            a: &d.1,
+            b: &d.3,
+            n_eq: 4,
+            n_nn: d.5,
+            socs: &socs,
+        };
+        let st = Structure::new(&qp, &d.4).expect("structured");
+        let k = st.cones.clone();
+        let m = k.dim();
+        let wave = |i: usize, f: f64| 0.3 + ((i as f64 + 1.0) * f * seed as f64).sin().abs();
+        let mut s: Vec<f64> = (0..m).map(|i| wave(i, 0.7)).collect();
+        let mut z: Vec<f64> = (0..m).map(|i| wave(i, 1.9)).collect();
+        for v in [&mut s, &mut z] {
+            let at = k.n_nn;
+            v[at] = (v[at + 1].powi(2) + v[at + 2].powi(2)).sqrt() + 0.4;
+        }
+        let mut sc = Scaling::identity(&k);
+        assert!(sc.update(&k, &s, &z));
+        let mut ric = Riccati::new(&st);
+        assert!(ric.factor(&st, &sc));
+        let g: Vec<f64> = (0..16)
+            .map(|i| (i as f64 * 0.61 + seed as f64).cos())
+            .collect();
+        let c: Vec<f64> = (0..4)
+            .map(|i| (i as f64 * 1.3 - seed as f64).sin())
+            .collect();
+        let (mut dx, mut dy) = (vec![0.0; 16], vec![0.0; 4]);
+        assert!(ric.solve(&st, &g, &c, &mut dx, &mut dy));
+        (dx, dy, st.mirror.clone())
+    }
+
+    /// Keeping only the difference of a mirrored pair solves the same Newton system: the
+    /// direction equals the one with a pair kept whole (kept from mirroring by a coupling
+    /// of 1e-300, far below the rounding of every entry), to rounding.
+    #[test]
+    fn mirrored_pairs_give_the_direction_of_the_full_blocks() {
+        for seed in 1..25 {
+            let (dx, dy, mirror) = direction(&elastic(seed, None), seed);
+            assert_eq!(mirror, [(3, 5), (2, 4), (5, 7), (4, 6)]);
+            let (fx, fy, full) = direction(&elastic(seed, Some(1e-300)), seed);
+            // s⁻_0's first component is coupled to u_0: stage 0 keeps that pair whole.
+            assert_eq!(full, [(3, 5), (5, 7), (4, 6)]);
+            for (a, b) in dx.iter().zip(&fx).chain(dy.iter().zip(&fy)) {
+                assert!(
+                    (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                    "{seed}: {a} vs {b}"
+                );
+            }
+        }
+    }
 }

@@ -53,6 +53,15 @@ pub struct Structure {
     pub ecol: Vec<usize>,
     pub eval: Vec<f64>,
     pub cones: Cones,
+    /// Mirrored pairs of stage k (at `mptr[k]..mptr[k + 1]`): local variables `(i, j)`, `j` one
+    /// of the stage's last ones, that reach the rest of the problem only through the
+    /// dynamics, with opposite columns of `F_k` (`F_k e_i = −F_k e_j ≠ 0`), and are otherwise
+    /// alone in their rows (diagonal in `P`, each inequality row on them an orthant row on
+    /// one of them alone). The pair enters as `δ = z_i − z_j`, which the Riccati pass keeps
+    /// in place of `z_i`, its first `nzr[k]` variables (`docs/rocp.md`, "Mirrored pairs").
+    pub nzr: Vec<usize>,
+    pub mptr: Vec<usize>,
+    pub mirror: Vec<(usize, usize)>,
     /// What [`Structure::refresh`] needs: the pattern of `A` it was built from, the stages
     /// (original and renumbered), the original index of every renumbered variable, and the
     /// entry of `A` behind every equality and inequality CSR entry.
@@ -371,6 +380,9 @@ impl Structure {
                 n_nn: qp.n_nn,
                 socs: qp.socs.to_vec(),
             },
+            nzr: Vec::new(),
+            mptr: Vec::new(),
+            mirror: Vec::new(),
             a_rc: qp.a.iter().map(|t| (t.0, t.1)).collect(),
             st_of: st.of.clone(),
             sst,
@@ -378,6 +390,65 @@ impl Structure {
             eperm,
             rperm,
         })
+        .map(|mut s| {
+            s.find_mirrors();
+            s
+        })
+    }
+
+    /// The mirrored pairs of every stage ([`Structure::mirror`]), from the current values.
+    fn find_mirrors(&mut self) {
+        let nvar = self.pos.len();
+        // Per variable: whether every inequality row on it is an orthant row on it alone, and
+        // whether it has one.
+        let (mut alone, mut has_row) = (vec![true; nvar], vec![false; nvar]);
+        for (r, w) in self.rptr.windows(2).enumerate() {
+            let ent = &self.rcol[w[0]..w[1]];
+            let single = ent.len() == 1 && r < self.cones.n_nn;
+            for &c in ent {
+                alone[c] &= single;
+                has_row[c] = true;
+            }
+        }
+        self.nzr.clear();
+        self.mptr.clear();
+        self.mirror.clear();
+        self.mptr.push(0);
+        for k in 0..self.nst {
+            let n = self.nz[k];
+            let mut nzr = n;
+            if k + 1 < self.nst {
+                let (nxn, f) = (self.nx[k + 1], &self.f[self.foff[k]..]);
+                let h = &self.h[self.hoff[k]..self.hoff[k] + n * n];
+                let ok = |i: usize| {
+                    let v = self.voff[k] + i;
+                    alone[v] && has_row[v] && (0..n).all(|c| c == i || h[i * n + c] == 0.0)
+                };
+                let col = |i: usize| (0..nxn).map(move |r| f[r * n + i]);
+                let start = self.mirror.len();
+                'trailing: while nzr > self.nx[k] + 1 {
+                    let j = nzr - 1;
+                    let partner = self.mirror[start..].iter().any(|&(a, _)| a == j);
+                    if !partner && ok(j) {
+                        for i in self.nx[k]..j {
+                            let used = self.mirror[start..].iter().any(|&(a, _)| a == i);
+                            if !used
+                                && ok(i)
+                                && col(i).any(|v| v != 0.0)
+                                && col(i).zip(col(j)).all(|(a, b)| a == -b)
+                            {
+                                self.mirror.push((i, j));
+                                nzr -= 1;
+                                continue 'trailing;
+                            }
+                        }
+                    }
+                    break;
+                }
+            }
+            self.nzr.push(nzr);
+            self.mptr.push(self.mirror.len());
+        }
     }
 
     /// Takes the values of `qp` when it has the pattern of `A`, the stages and the cones this
@@ -432,6 +503,7 @@ impl Structure {
                 }
             }
         }
+        self.find_mirrors();
         Ok(())
     }
 
