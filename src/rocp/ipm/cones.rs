@@ -120,8 +120,14 @@ impl Cones {
         }
         let mut at = self.n_nn;
         for &q in &self.socs {
-            a = a.min(soc_step(&v[at..at + q], &dv[at..at + q]));
-            a = a.min(soc_step(&w[at..at + q], &dw[at..at + q]));
+            for (x, d) in [
+                (&v[at..at + q], &dv[at..at + q]),
+                (&w[at..at + q], &dw[at..at + q]),
+            ] {
+                if !inside_at(x, d, a) {
+                    a = a.min(soc_step(x, d));
+                }
+            }
             at += q;
         }
         a.max(0.0)
@@ -158,6 +164,16 @@ impl Cones {
             at += q;
         }
     }
+}
+
+/// Whether `x + a d` lies inside the second-order cone by a relative margin (1e-9 of `y₀²`),
+/// without a root: the cone is convex and `x` interior, so the whole segment `x + [0, a] d`
+/// is then inside, and the cone's step (at least `a`, by more than its rounding) cannot lower
+/// a running minimum `a`. False for a non-finite `a`.
+fn inside_at(x: &[f64], d: &[f64], a: f64) -> bool {
+    let y0 = x[0] + a * d[0];
+    let r: f64 = (1..x.len()).map(|i| (x[i] + a * d[i]).powi(2)).sum();
+    y0 > 0.0 && y0 * y0 - r > 1e-9 * (y0 * y0)
 }
 
 /// The first `α > 0` where `x + α d` leaves the second-order cone (∞ if never; `x` interior):
@@ -454,8 +470,9 @@ mod tests {
 
     /// The branch-free step lengths equal, to the bit, the row-by-row minimum and the
     /// root-by-root cone steps, over orthants longer and shorter than the running minima's
-    /// lanes and over cone directions with `a = 0` (on the cone's boundary direction), `b = 0`
-    /// and no crossing at all.
+    /// lanes (with a small cap most cones are passed over by `inside_at`, with none they are
+    /// all solved) and over cone directions with `a = 0` (on the cone's boundary direction),
+    /// `b = 0` and no crossing at all; a cone passed over never has a shorter step.
     #[test]
     fn the_branch_free_steps_equal_the_row_by_row_ones_to_the_bit() {
         for (seed, n_nn) in [
@@ -520,5 +537,21 @@ mod tests {
             let (got, want) = (soc_step(&x, &d), soc_step_by_roots(&x, &d));
             assert_eq!(got.to_bits(), want.to_bits(), "{d:?}: {got} vs {want}");
         }
+        let mut passed = 0;
+        for i in 0..2000 {
+            let x = [1.0 + wave(i, 0.3).abs(), wave(i, 0.7), wave(i, 1.1)];
+            let x = [
+                x[0].max(x[1].hypot(x[2]) + 1e-6 * wave(i, 1.3).abs()),
+                x[1],
+                x[2],
+            ];
+            let d = [3.0 * wave(i, 1.7), 3.0 * wave(i, 2.3), 3.0 * wave(i, 2.9)];
+            let a = 2.0 * wave(i, 3.7).abs();
+            if inside_at(&x, &d, a) {
+                passed += 1;
+                assert!(soc_step_by_roots(&x, &d) >= a, "{x:?} {d:?} {a}");
+            }
+        }
+        assert!(passed > 100, "{passed}");
     }
 }
