@@ -38,6 +38,8 @@ pub struct Structure {
     pub rloc: Vec<usize>,
     pub rcol: Vec<usize>,
     pub rval: Vec<f64>,
+    /// Runs `(first row, rows, entries per row)` of rows with the same number of entries.
+    pub runs: Vec<(usize, usize, usize)>,
     /// The same entries by column (CSC): entries `[cptr[j], cptr[j+1])` of column `j`, in
     /// row order, with their row, their CSR entry and their value.
     pub cptr: Vec<usize>,
@@ -71,6 +73,36 @@ pub struct Structure {
     vars: Vec<usize>,
     eperm: Vec<usize>,
     rperm: Vec<usize>,
+}
+
+/// `out[r] = Σ_t val[E r + t] x[col[E r + t]]` for a run of rows of `E` entries each, every
+/// sum from 0 in entry order (the additions of the loop over a row's entries).
+fn run_products<const E: usize>(out: &mut [f64], col: &[usize], val: &[f64], x: &[f64]) {
+    for ((o, c), g) in out
+        .iter_mut()
+        .zip(col.chunks_exact(E))
+        .zip(val.chunks_exact(E))
+    {
+        let mut v = 0.0;
+        for t in 0..E {
+            v += g[t] * x[c[t]];
+        }
+        *o = v;
+    }
+}
+
+/// The runs `(first row, rows, entries per row)` of consecutive rows with the same number of
+/// entries (rows without entries included, as runs of 0).
+fn row_runs(rptr: &[usize]) -> Vec<(usize, usize, usize)> {
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    for (r, w) in rptr.windows(2).enumerate() {
+        let e = w[1] - w[0];
+        match runs.last_mut() {
+            Some(last) if last.2 == e => last.1 += 1,
+            _ => runs.push((r, 1, e)),
+        }
+    }
+    runs
 }
 
 /// Prefix sums of `sizes`, starting at 0 (`sizes.len() + 1` entries).
@@ -363,6 +395,7 @@ impl Structure {
             eq,
             xoff,
             rstage,
+            runs: row_runs(&rptr),
             rptr,
             rloc,
             rcol,
@@ -510,13 +543,36 @@ impl Structure {
     /// `out = G x` (the inequality rows), row by row with the sum in a register: the same
     /// additions in the same order as entry by entry into `out`, without a store and a load
     /// of `out[r]` between two entries of a row.
+    ///
+    /// The rows come in runs of rows with the same number of entries (each block of rows of
+    /// the SOCP is assembled period after period: `runs`), and each run is one loop whose
+    /// rows' sums are unrolled to that number.
     pub fn mul_g(&self, x: &[f64], out: &mut [f64]) {
-        for (o, w) in out.iter_mut().zip(self.rptr.windows(2)) {
-            let mut v = 0.0;
-            for (&c, &g) in self.rcol[w[0]..w[1]].iter().zip(&self.rval[w[0]..w[1]]) {
-                v += g * x[c];
+        for &(start, rows, e) in &self.runs {
+            let (Some(o), Some(col), Some(val)) = (
+                out.get_mut(start..start + rows),
+                self.rcol.get(self.rptr[start]..self.rptr[start] + rows * e),
+                self.rval.get(self.rptr[start]..self.rptr[start] + rows * e),
+            ) else {
+                continue;
+            };
+            match e {
+                0 => o.fill(0.0),
+                1 => run_products::<1>(o, col, val, x),
+                2 => run_products::<2>(o, col, val, x),
+                3 => run_products::<3>(o, col, val, x),
+                4 => run_products::<4>(o, col, val, x),
+                5 => run_products::<5>(o, col, val, x),
+                _ => {
+                    for ((o, c), g) in o.iter_mut().zip(col.chunks(e)).zip(val.chunks(e)) {
+                        let mut v = 0.0;
+                        for (&c, &g) in c.iter().zip(g) {
+                            v += g * x[c];
+                        }
+                        *o = v;
+                    }
+                }
             }
-            *o = v;
         }
     }
 
