@@ -26,6 +26,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use std::cell::RefCell;
 
 /// Index map of the variables, and the connectivity constraints the SOCP carries.
 #[derive(Clone, Debug)]
@@ -643,6 +644,67 @@ pub struct Socp {
     ipm_cache: ipm::Cache,
 }
 
+thread_local! {
+    /// The interior-point arrangements of this thread's finished SCP runs, most recent last:
+    /// in the closed loop every sample is a new run one period shorter, so a run's pattern is
+    /// rarely its predecessor's but often that of an earlier run (another agent, another
+    /// transition, at the same horizon). A refreshed arrangement is the one a new one would
+    /// be, to the bit (`ipm::solve_cached`), so the pool changes no result.
+    static IPM_POOL: RefCell<Vec<ipm::Cache>> = const { RefCell::new(Vec::new()) };
+}
+
+/// How many arrangements [`IPM_POOL`] keeps per thread, and how many bytes in all (about:
+/// `ipm::Cache::bytes`); an arrangement larger than the whole budget is not kept.
+const IPM_POOL_SIZE: usize = 32;
+const IPM_POOL_BYTES: usize = 8 << 20;
+
+/// A pooled arrangement for a problem of these dimensions, the most recent one that holds
+/// them (else an empty one), with `current` given to the pool in its place.
+fn pooled_cache(
+    nvar: usize,
+    n_eq: usize,
+    n_nn: usize,
+    socs: &[usize],
+    current: &mut ipm::Cache,
+) -> ipm::Cache {
+    let current = std::mem::take(current);
+    IPM_POOL.with(|pool| {
+        let Ok(mut pool) = pool.try_borrow_mut() else {
+            return ipm::Cache::default();
+        };
+        let found = pool
+            .iter()
+            .rposition(|c| c.holds(nvar, n_eq, n_nn, socs))
+            .map(|i| pool.remove(i));
+        give_back(&mut pool, current);
+        found.unwrap_or_default()
+    })
+}
+
+/// Puts `cache` in the pool (when it holds anything within the budget), dropping the oldest
+/// beyond the pool's size and bytes.
+fn give_back(pool: &mut Vec<ipm::Cache>, cache: ipm::Cache) {
+    if cache.is_empty() || cache.bytes() > IPM_POOL_BYTES {
+        return;
+    }
+    pool.push(cache);
+    let mut bytes: usize = pool.iter().map(ipm::Cache::bytes).sum();
+    while pool.len() > IPM_POOL_SIZE || bytes > IPM_POOL_BYTES {
+        bytes -= pool.remove(0).bytes();
+    }
+}
+
+impl Drop for Socp {
+    fn drop(&mut self) {
+        let cache = std::mem::take(&mut self.ipm_cache);
+        IPM_POOL.with(|pool| {
+            if let Ok(mut pool) = pool.try_borrow_mut() {
+                give_back(&mut pool, cache);
+            }
+        });
+    }
+}
+
 /// A structured solution kept for the next sample of the closed loop, with the layout and
 /// row groups of its subproblem (the shift initialization of real-time NMPC, applied to the
 /// interior-point method's primal and dual point).
@@ -875,6 +937,9 @@ impl Socp {
             (Some((x, z)), _) | (None, Some((x, z))) => Some(ipm::Warm { x, z }),
             (None, None) => None,
         };
+        if !self.ipm_cache.holds(lay.nvar, n_eq, n_nn, &socs) {
+            self.ipm_cache = pooled_cache(lay.nvar, n_eq, n_nn, &socs, &mut self.ipm_cache);
+        }
         match ipm::solve_cached(&qp, &stages(lay), set, warm, &mut self.ipm_cache) {
             ipm::Outcome::Solved { x, z, iterations } => {
                 self.last = Some((x.clone(), z.clone()));

@@ -208,6 +208,34 @@ pub struct Cache {
     work: Option<Work>,
 }
 
+impl Cache {
+    /// Whether it holds the arrangement of a problem with these dimensions and cones (its
+    /// pattern may still differ: [`solve_cached`] checks that and rebuilds if so).
+    pub fn holds(&self, nvar: usize, n_eq: usize, n_nn: usize, socs: &[usize]) -> bool {
+        self.work.as_ref().is_some_and(|w| {
+            w.dims.0 == nvar && w.dims.1 == n_eq && w.dims.2.n_nn == n_nn && w.dims.2.socs == socs
+        })
+    }
+
+    /// About how many bytes it holds (its vectors' lengths, by the arrangement's sizes).
+    pub fn bytes(&self) -> usize {
+        let st = self.structure.as_ref().map_or(0, |s| {
+            s.h.len() + s.f.len() + 2 * s.pairs.len() + 6 * s.rcol.len() + 8 * s.pos.len()
+        });
+        let ric = self.riccati.as_ref().map_or(0, |r| 2 * r.len());
+        let work = self
+            .work
+            .as_ref()
+            .map_or(0, |w| 20 * w.dims.2.dim() + 10 * w.dims.0);
+        8 * (st + ric + work)
+    }
+
+    /// Whether it holds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.structure.is_none() && self.riccati.is_none() && self.work.is_none()
+    }
+}
+
 /// [`solve`], reusing the arrangement in `cache` when `qp` has the pattern of the problem it
 /// was made for (the result is the same to the bit), and leaving this problem's there.
 pub fn solve_cached(

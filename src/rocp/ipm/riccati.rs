@@ -207,6 +207,11 @@ impl Riccati {
         }
     }
 
+    /// The length of its largest vector (the stage blocks).
+    pub fn len(&self) -> usize {
+        self.q.len()
+    }
+
     /// Whether this workspace has the sizes of `st`'s (reduced) stages.
     pub fn fits(&self, st: &Structure) -> bool {
         self.nzr == st.nzr && self.md.len() == st.mirror.len() && self.q.len() == st.h.len()
