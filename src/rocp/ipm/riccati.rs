@@ -115,7 +115,7 @@ fn eliminate_n<const NV: usize>(
     }
     for r in 0..nx {
         for c in r..nx {
-            let mut v = q[r * stride + c];
+            let mut v = q[c * stride + r];
             for i in 0..NV {
                 v -= mm[i * nx + r] * mm[i * nx + c];
             }
@@ -217,7 +217,8 @@ impl Riccati {
         self.nzr == st.nzr && self.md.len() == st.mirror.len() && self.q.len() == st.h.len()
     }
 
-    /// Every stage's block of `P + GᵀW²G` into `self.q`.
+    /// Every stage's block of `P + GᵀW²G` into `self.q`, on and below the diagonal (the
+    /// entries above it are left as `P`'s, and nothing reads them).
     fn hessian_blocks(&mut self, st: &Structure, sc: &Scaling) {
         self.q.copy_from_slice(&st.h);
         let n_nn = st.cones.n_nn;
@@ -254,7 +255,7 @@ impl Riccati {
             }
             for &x in &idx[..nidx] {
                 let ax = 2.0 * e2 * a[x];
-                for &y in &idx[..nidx] {
+                for &y in idx[..nidx].iter().filter(|&&y| y <= x) {
                     self.q[off + x * n + y] += ax * a[y];
                 }
             }
@@ -411,9 +412,9 @@ impl Riccati {
     }
 }
 
-/// `q += Fᵀ P F` on the first `NZ` variables (`F`: `nxn` rows `stride` apart at the start
-/// of `f`, `P`: `nxn × nxn`, `q`: rows `stride` apart), one row of `P F` at a time; false if
-/// a slice is too short.
+/// `q += Fᵀ P F` on the first `NZ` variables, on and below the diagonal (`F`: `nxn` rows
+/// `stride` apart at the start of `f`, `P`: `nxn × nxn`, `q`: rows `stride` apart), one row
+/// of `P F` at a time; false if a slice is too short.
 fn add_ftpf_n<const NZ: usize>(
     q: &mut [f64],
     f: &[f64],
@@ -444,9 +445,9 @@ fn add_ftpf_n<const NZ: usize>(
         for a in 0..NZ {
             let fa = fr[a];
             if fa != 0.0 {
-                let qa = &mut q[a * stride..a * stride + NZ];
-                for b in 0..NZ {
-                    qa[b] += fa * pf[b];
+                let qa = &mut q[a * stride..a * stride + a + 1];
+                for (qb, &p) in qa.iter_mut().zip(&pf[..=a]) {
+                    *qb += fa * p;
                 }
             }
         }

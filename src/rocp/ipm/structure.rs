@@ -46,8 +46,9 @@ pub struct Structure {
     pub crow: Vec<usize>,
     pub cent: Vec<usize>,
     pub cval: Vec<f64>,
-    /// Per inequality row `i`, the entries of `g_i g_iᵀ` as `(index into Structure::h, value)`
-    /// at `[pptr[i], pptr[i+1])`: the row's rank-one term of `GᵀW²G`, in its stage's block.
+    /// Per inequality row `i`, the entries of `g_i g_iᵀ` on and below the diagonal as `(index
+    /// into Structure::h, value)` at `[pptr[i], pptr[i+1])`: the row's rank-one term of
+    /// `GᵀW²G`, in its stage's block (the Riccati pass reads the lower triangles only).
     pub pptr: Vec<usize>,
     pub pairs: Vec<(usize, f64)>,
     /// Equality rows (CSR): global index and value.
@@ -332,10 +333,10 @@ fn inequality_rows(qp: &Qp, st: &Stages, hoff: &[usize]) -> Result<Rows, &'stati
         let (n, off) = (st.nz[k], hoff[k]);
         for a in w[0]..w[1] {
             for b in w[0]..w[1] {
-                pairs.push((
-                    off + st.of[rcol[a]].1 * n + st.of[rcol[b]].1,
-                    rval[a] * rval[b],
-                ));
+                let (la, lb) = (st.of[rcol[a]].1, st.of[rcol[b]].1);
+                if la >= lb {
+                    pairs.push((off + la * n + lb, rval[a] * rval[b]));
+                }
             }
         }
         pptr.push(pairs.len());
@@ -531,8 +532,10 @@ impl Structure {
         for w in self.rptr.windows(2) {
             for a in w[0]..w[1] {
                 for b in w[0]..w[1] {
-                    self.pairs[at].1 = self.rval[a] * self.rval[b];
-                    at += 1;
+                    if self.rloc[a] >= self.rloc[b] {
+                        self.pairs[at].1 = self.rval[a] * self.rval[b];
+                        at += 1;
+                    }
                 }
             }
         }
