@@ -746,5 +746,12 @@ pub(super) mod tests {
         let three = Qp { a: &a3, ..one };
         let mut s = Structure::new(&one, &st).expect("structured");
         assert_eq!(s.refresh(&three, &st), None);
+        // Nor are dynamics whose next state's coefficient is not 1, as `new` rejects them.
+        let mut a4 = a1.clone();
+        assert_eq!(a4[0], (0, 2, 1.0), "the first row's next state");
+        a4[0].2 = 2.0;
+        let four = Qp { a: &a4, ..one };
+        assert!(Structure::new(&four, &st).is_err());
+        assert_eq!(s.refresh(&four, &st), Some(Err("equality's next state")));
     }
 }
