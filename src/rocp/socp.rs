@@ -75,8 +75,8 @@ impl Layout {
 
 /// The stage structure of the variables for [`ipm`]: stage k in 0..=N holds `x_k` (its state,
 /// k ≥ 1), then `u_k, s⁺_k, σ_k` (k < N), `w_{k−1}` (k ≥ 1, the trust-region excess of
-/// `x_k`) and `s⁻_k` (k < N). Every row of the SOCP lies within one stage, the dynamics lead from stage k to
-/// k + 1, and `P`'s blocks are the stages' `(x_k, u_k)`.
+/// `x_k`) and `s⁻_k` (k < N). Every row of the SOCP lies within one stage, the dynamics lead
+/// from stage k to k + 1, and `P`'s blocks are the stages' `(x_k, u_k)`.
 pub fn stages(lay: &Layout) -> ipm::Stages {
     let n = lay.n;
     let mut of = vec![(0, 0); lay.nvar];
@@ -668,17 +668,19 @@ fn pooled_cache(
     current: &mut ipm::Cache,
 ) -> ipm::Cache {
     let current = std::mem::take(current);
-    IPM_POOL.with(|pool| {
-        let Ok(mut pool) = pool.try_borrow_mut() else {
-            return ipm::Cache::default();
-        };
-        let found = pool
-            .iter()
-            .rposition(|c| c.holds(nvar, n_eq, n_nn, socs))
-            .map(|i| pool.remove(i));
-        give_back(&mut pool, current);
-        found.unwrap_or_default()
-    })
+    IPM_POOL
+        .try_with(|pool| {
+            let Ok(mut pool) = pool.try_borrow_mut() else {
+                return ipm::Cache::default();
+            };
+            let found = pool
+                .iter()
+                .rposition(|c| c.holds(nvar, n_eq, n_nn, socs))
+                .map(|i| pool.remove(i));
+            give_back(&mut pool, current);
+            found.unwrap_or_default()
+        })
+        .unwrap_or_default()
 }
 
 /// Puts `cache` in the pool (when it holds anything within the budget), dropping the oldest
@@ -697,7 +699,8 @@ fn give_back(pool: &mut Vec<ipm::Cache>, cache: ipm::Cache) {
 impl Drop for Socp {
     fn drop(&mut self) {
         let cache = std::mem::take(&mut self.ipm_cache);
-        IPM_POOL.with(|pool| {
+        // `try_with`: nothing is kept while the thread's storage is being torn down.
+        let _ = IPM_POOL.try_with(|pool| {
             if let Ok(mut pool) = pool.try_borrow_mut() {
                 give_back(&mut pool, cache);
             }
