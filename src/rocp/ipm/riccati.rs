@@ -462,6 +462,7 @@ fn add_ftpf(q: &mut [f64], f: &[f64], p: &[f64], nxn: usize, (nzr, nz): (usize, 
 #[cfg(test)]
 mod tests {
     use super::super::cones::Scaling;
+    use super::super::structure::tests::uniform;
     use super::super::structure::Structure;
     use super::super::{Qp, Stages};
     use super::Riccati;
@@ -481,13 +482,7 @@ mod tests {
     );
 
     fn elastic(seed: u64, couple: Option<f64>) -> Data {
-        let mut state = seed;
-        let mut rnd = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut rnd = uniform(seed);
         let (nx, nz) = (vec![0, 2, 2], vec![6, 8, 2]);
         let voff = [0, 6, 14, 16];
         let of: Vec<(usize, usize)> = (0..3)

@@ -613,17 +613,22 @@ pub(super) mod tests {
     /// `P`, `A` (triplets), `q`, `b` and the stages.
     pub(in crate::rocp::ipm) type Data = (Triplets, Triplets, Vec<f64>, Vec<f64>, Stages);
 
-    /// A stage-structured QP of three stages (states of two, inputs of two), its values
-    /// drawn from `seed`: dynamics `x_{k+1} = F_k z_k`, a box row and a three-row cone per
-    /// stage, and `P` diagonal (or with one coupling inside each stage when `coupled`).
-    pub(in crate::rocp::ipm) fn qp_data(seed: u64, coupled: bool) -> Data {
+    /// A deterministic sequence in [−0.5, 0.5) from `seed` (a linear congruential generator).
+    pub(in crate::rocp::ipm) fn uniform(seed: u64) -> impl FnMut() -> f64 {
         let mut state = seed;
-        let mut rnd = || {
+        move || {
             state = state
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        }
+    }
+
+    /// A stage-structured QP of three stages (states of two, inputs of two), its values
+    /// drawn from `seed`: dynamics `x_{k+1} = F_k z_k`, a box row and a three-row cone per
+    /// stage, and `P` diagonal (or with one coupling inside each stage when `coupled`).
+    pub(in crate::rocp::ipm) fn qp_data(seed: u64, coupled: bool) -> Data {
+        let mut rnd = uniform(seed);
         // Stage k holds x_k (k ≥ 1, 2 variables) and u_k (k < 2, 2 variables).
         let (nx, nz) = (vec![0, 2, 2], vec![2, 4, 2]);
         let voff = offsets(nz.iter().copied());
