@@ -217,9 +217,76 @@ impl<V: Num, const K: usize> Dual<V, K> {
     fn chain(v: V, slope: V, d: [V; K]) -> Self {
         Dual {
             v,
-            d: d.map(|x| if x.is_zero() { x } else { slope.mul(x) }),
+            d: d.map(|x| chain_tangent(slope, x)),
         }
     }
+}
+
+// The tangent rules, shared by `Dual` and the tape's lane-parallel `∂f/∂x` pass (which must
+// give the same bits).
+
+/// The tangent `slope·x` of a function of a node with tangent `x`; a zero tangent stays zero.
+#[inline(always)]
+pub(super) fn chain_tangent<V: Num>(slope: V, x: V) -> V {
+    if x.is_zero() {
+        x
+    } else {
+        slope.mul(x)
+    }
+}
+
+/// The tangent of `a·b` from the values `av`, `bv` and the tangents `ad`, `bd`.
+#[inline(always)]
+pub(super) fn mul_tangent<V: Num>(av: V, ad: V, bv: V, bd: V) -> V {
+    match (ad.is_zero(), bd.is_zero()) {
+        (true, true) => V::cst(0.0),
+        (true, false) => av.mul(bd),
+        (false, true) => ad.mul(bv),
+        (false, false) => ad.mul(bv).add(av.mul(bd)),
+    }
+}
+
+/// The tangent of `q = a/b` from `q`, the tangents `ad`, `bd` and the value `bv`.
+#[inline(always)]
+pub(super) fn div_tangent<V: Num>(q: V, ad: V, bv: V, bd: V) -> V {
+    match (ad.is_zero(), bd.is_zero()) {
+        (true, true) => V::cst(0.0),
+        (false, true) => ad.div(bv),
+        _ => ad.sub(q.mul(bd)).div(bv),
+    }
+}
+
+/// `(f(x), f'(x))` for a tape function.
+#[inline(always)]
+pub(super) fn func_slope<V: Num>(x: V, f: Func) -> (V, V) {
+    match f {
+        Func::Sin => (x.func(Func::Sin), x.func(Func::Cos)),
+        Func::Cos => (x.func(Func::Cos), x.func(Func::Sin).neg()),
+        Func::Tan => {
+            let t = x.func(Func::Tan);
+            (t, V::cst(1.0).add(t.sqr()))
+        }
+        Func::Exp => {
+            let e = x.func(Func::Exp);
+            (e, e)
+        }
+        Func::Log => (x.func(Func::Log), V::cst(1.0).div(x)),
+        Func::Sqrt => {
+            let s = x.func(Func::Sqrt);
+            (s, V::cst(0.5).div(s))
+        }
+        Func::Tanh => {
+            let t = x.func(Func::Tanh);
+            (t, V::tanh_slope(t))
+        }
+        Func::Abs => (x.func(Func::Abs), x.abs_slope()),
+    }
+}
+
+/// `(v^n, n·v^(n−1))` for `n ≠ 0`.
+#[inline(always)]
+pub(super) fn powi_slope<V: Num>(v: V, n: i32) -> (V, V) {
+    (v.powi(n), V::cst(f64::from(n)).mul(v.powi(n - 1)))
 }
 
 impl<V: Num, const K: usize> Num for Dual<V, K> {
@@ -243,12 +310,7 @@ impl<V: Num, const K: usize> Num for Dual<V, K> {
     }
     #[inline]
     fn mul(self, o: Self) -> Self {
-        let t = |k: usize| match (self.d[k].is_zero(), o.d[k].is_zero()) {
-            (true, true) => V::cst(0.0),
-            (true, false) => self.v.mul(o.d[k]),
-            (false, true) => self.d[k].mul(o.v),
-            (false, false) => self.d[k].mul(o.v).add(self.v.mul(o.d[k])),
-        };
+        let t = |k: usize| mul_tangent(self.v, self.d[k], o.v, o.d[k]);
         Dual {
             v: self.v.mul(o.v),
             d: std::array::from_fn(t),
@@ -257,11 +319,7 @@ impl<V: Num, const K: usize> Num for Dual<V, K> {
     #[inline]
     fn div(self, o: Self) -> Self {
         let q = self.v.div(o.v);
-        let t = |k: usize| match (self.d[k].is_zero(), o.d[k].is_zero()) {
-            (true, true) => V::cst(0.0),
-            (false, true) => self.d[k].div(o.v),
-            _ => self.d[k].sub(q.mul(o.d[k])).div(o.v),
-        };
+        let t = |k: usize| div_tangent(q, self.d[k], o.v, o.d[k]);
         Dual {
             v: q,
             d: std::array::from_fn(t),
@@ -284,34 +342,13 @@ impl<V: Num, const K: usize> Num for Dual<V, K> {
         if n == 0 {
             return Dual::constant(V::cst(1.0));
         }
-        let slope = V::cst(f64::from(n)).mul(self.v.powi(n - 1));
-        Dual::chain(self.v.powi(n), slope, self.d)
+        let (v, slope) = powi_slope(self.v, n);
+        Dual::chain(v, slope, self.d)
     }
     #[inline]
     fn func(self, f: Func) -> Self {
-        let x = self.v;
-        match f {
-            Func::Sin => Dual::chain(x.func(Func::Sin), x.func(Func::Cos), self.d),
-            Func::Cos => Dual::chain(x.func(Func::Cos), x.func(Func::Sin).neg(), self.d),
-            Func::Tan => {
-                let t = x.func(Func::Tan);
-                Dual::chain(t, V::cst(1.0).add(t.sqr()), self.d)
-            }
-            Func::Exp => {
-                let e = x.func(Func::Exp);
-                Dual::chain(e, e, self.d)
-            }
-            Func::Log => Dual::chain(x.func(Func::Log), V::cst(1.0).div(x), self.d),
-            Func::Sqrt => {
-                let s = x.func(Func::Sqrt);
-                Dual::chain(s, V::cst(0.5).div(s), self.d)
-            }
-            Func::Tanh => {
-                let t = x.func(Func::Tanh);
-                Dual::chain(t, V::tanh_slope(t), self.d)
-            }
-            Func::Abs => Dual::chain(x.func(Func::Abs), x.abs_slope(), self.d),
-        }
+        let (v, slope) = func_slope(self.v, f);
+        Dual::chain(v, slope, self.d)
     }
     #[inline]
     fn norm(a: Self, b: Self) -> Self {

@@ -10,9 +10,11 @@
 //! The same tape is run over `f64` (values), [`Dual`]`<f64, K>` (forward-mode Jacobians: the
 //! `2·(N + 1)` input components seeded on `K` tangents, one pass for up to three neighbours),
 //! [`Interval`] (sound value enclosures) and `Dual<Interval, K>` (sound Jacobian enclosures).
+//! `∂f/∂x`, the ROCP's hot path, has its own lane-parallel pass over the same tape with the
+//! same tangent rules (the same bits as `Dual<f64, 2>`, a third less time).
 
 use super::interval::Interval;
-use super::num::{Dual, Num};
+use super::num::{chain_tangent, div_tangent, func_slope, mul_tangent, powi_slope, Dual, Num};
 use super::Coupling;
 use crate::model::{DynExpr, DynKind, Func, Ty};
 use crate::span::Span;
@@ -435,6 +437,196 @@ fn run_tiered<T: Num>(code: &[Instr], input: impl Fn(usize) -> [T; 2]) -> [T; 2]
     }
 }
 
+/// A register of the lane-parallel `∂f/∂x` pass ([`run_jx`]): both lanes' values and both
+/// tangents, `t[k][c]` being lane `c`'s derivative along `x_k`. The same numbers as a
+/// `[Dual<f64, 2>; 2]` register, laid out so that each operation is a few two-wide
+/// arithmetic instructions on whole fields (the `Dual` layout made the compiler store lanes
+/// one by one and read them back in pairs, a store-forwarding stall per operand).
+#[derive(Clone, Copy)]
+struct Jx {
+    v: [f64; 2],
+    t: [[f64; 2]; 2],
+}
+
+const JX_ZERO: Jx = Jx {
+    v: [0.0; 2],
+    t: [[0.0; 2]; 2],
+};
+
+/// `[f(0), f(1)]`.
+#[inline(always)]
+fn l2(f: impl Fn(usize) -> f64) -> [f64; 2] {
+    [f(0), f(1)]
+}
+
+impl Jx {
+    #[inline(always)]
+    fn constant(v: [f64; 2]) -> Jx {
+        Jx { v, ..JX_ZERO }
+    }
+
+    /// Lane `c` broadcast to both lanes.
+    #[inline(always)]
+    fn lane(self, c: usize) -> Jx {
+        Jx {
+            v: [self.v[c]; 2],
+            t: [[self.t[0][c]; 2], [self.t[1][c]; 2]],
+        }
+    }
+
+    /// Value `v` with the tangents `slope·t` (a zero tangent stays zero), lane by lane.
+    #[inline(always)]
+    fn chain(v: [f64; 2], slope: [f64; 2], t: [[f64; 2]; 2]) -> Jx {
+        Jx {
+            v,
+            t: [
+                l2(|c| chain_tangent(slope[c], t[0][c])),
+                l2(|c| chain_tangent(slope[c], t[1][c])),
+            ],
+        }
+    }
+
+    #[inline(always)]
+    fn add(self, o: Jx) -> Jx {
+        Jx {
+            v: l2(|c| self.v[c] + o.v[c]),
+            t: [
+                l2(|c| self.t[0][c] + o.t[0][c]),
+                l2(|c| self.t[1][c] + o.t[1][c]),
+            ],
+        }
+    }
+
+    #[inline(always)]
+    fn sub(self, o: Jx) -> Jx {
+        Jx {
+            v: l2(|c| self.v[c] - o.v[c]),
+            t: [
+                l2(|c| self.t[0][c] - o.t[0][c]),
+                l2(|c| self.t[1][c] - o.t[1][c]),
+            ],
+        }
+    }
+
+    #[inline(always)]
+    fn mul(self, o: Jx) -> Jx {
+        Jx {
+            v: l2(|c| self.v[c] * o.v[c]),
+            t: [
+                l2(|c| mul_tangent(self.v[c], self.t[0][c], o.v[c], o.t[0][c])),
+                l2(|c| mul_tangent(self.v[c], self.t[1][c], o.v[c], o.t[1][c])),
+            ],
+        }
+    }
+
+    #[inline(always)]
+    fn div(self, o: Jx) -> Jx {
+        let q = l2(|c| self.v[c] / o.v[c]);
+        Jx {
+            v: q,
+            t: [
+                l2(|c| div_tangent(q[c], self.t[0][c], o.v[c], o.t[0][c])),
+                l2(|c| div_tangent(q[c], self.t[1][c], o.v[c], o.t[1][c])),
+            ],
+        }
+    }
+
+    #[inline(always)]
+    fn sqr(self) -> Jx {
+        let two_v = l2(|c| 2.0 * self.v[c]);
+        Jx::chain(l2(|c| self.v[c] * self.v[c]), two_v, self.t)
+    }
+}
+
+/// `f` and `∂f/∂x` in one lane-parallel forward pass over `regs` (at least `code.len()`
+/// registers, a power of two; indices are taken modulo their number): the same operations on
+/// the same values as the generic pass over `Dual<f64, 2>` with `x` seeded, so the same bits.
+/// Both lanes are always computed: a scalar register holds equal lanes, and a scalar
+/// instruction reads only scalar registers, so its lane 1 is its lane 0.
+#[inline]
+fn run_jx<const N: usize>(
+    code: &[Instr],
+    regs: &mut [Jx; N],
+    x: [f64; 2],
+    nbrs: &[[f64; 2]],
+) -> ([f64; 2], [[f64; 2]; 2]) {
+    let m = N - 1;
+    for (i, ins) in code.iter().enumerate() {
+        let g = |r: u32| regs[(r as usize) & m];
+        let out = match ins.op {
+            Op::Const(b) => Jx::constant([f64::from_bits(b); 2]),
+            Op::SelfPos => Jx {
+                v: x,
+                t: [[1.0, 0.0], [0.0, 1.0]],
+            },
+            Op::Nbr(k) => Jx::constant(nbrs.get(k as usize).copied().unwrap_or([f64::NAN; 2])),
+            Op::Vec(a, b) => {
+                let (a, b) = (g(a), g(b));
+                Jx {
+                    v: [a.v[0], b.v[0]],
+                    t: [[a.t[0][0], b.t[0][0]], [a.t[1][0], b.t[1][0]]],
+                }
+            }
+            Op::Comp(a, c) => g(a).lane(usize::from(c & 1)),
+            Op::Neg(a) => {
+                let a = g(a);
+                Jx {
+                    v: l2(|c| -a.v[c]),
+                    t: [l2(|c| -a.t[0][c]), l2(|c| -a.t[1][c])],
+                }
+            }
+            Op::Add(a, b) => g(a).add(g(b)),
+            Op::Sub(a, b) => g(a).sub(g(b)),
+            Op::Mul(a, b) if a == b => g(a).sqr(),
+            Op::Mul(a, b) => g(a).mul(g(b)),
+            Op::Div(a, b) => g(a).div(g(b)),
+            Op::Powi(a, 2) => g(a).sqr(),
+            Op::Powi(_, 0) => Jx::constant([1.0; 2]),
+            Op::Powi(a, n) => {
+                let a = g(a);
+                let (p0, p1) = (powi_slope(a.v[0], n), powi_slope(a.v[1], n));
+                Jx::chain([p0.0, p1.0], [p0.1, p1.1], a.t)
+            }
+            Op::Func(f, a) => {
+                let a = g(a);
+                let f = FUNCS[usize::from(f) & 7];
+                let (p0, p1) = (func_slope(a.v[0], f), func_slope(a.v[1], f));
+                Jx::chain([p0.0, p1.0], [p0.1, p1.1], a.t)
+            }
+            Op::Norm(a) => {
+                let a = g(a);
+                let n = a.v[0].hypot(a.v[1]);
+                Jx {
+                    v: [n; 2],
+                    t: [
+                        [f64::norm_tangent(a.v[0], a.v[1], n, a.t[0][0], a.t[0][1]); 2],
+                        [f64::norm_tangent(a.v[0], a.v[1], n, a.t[1][0], a.t[1][1]); 2],
+                    ],
+                }
+            }
+            // Lane 0's product plus lane 1's, as the generic pass adds them.
+            Op::Dot(a, b) if a == b => {
+                let p = g(a).sqr();
+                p.lane(0).add(p.lane(1))
+            }
+            Op::Dot(a, b) => {
+                let p = g(a).mul(g(b));
+                p.lane(0).add(p.lane(1))
+            }
+        };
+        regs[i & m] = out;
+    }
+    let out = match code.len().checked_sub(1) {
+        Some(last) => regs[last & m],
+        None => Jx::constant([f64::NAN; 2]),
+    };
+    // Row r of the Jacobian is lane r's tangents.
+    (
+        out.v,
+        [[out.t[0][0], out.t[1][0]], [out.t[0][1], out.t[1][1]]],
+    )
+}
+
 /// Dual inputs for input `input`: inputs `first .. first + K/2` are seeded, input `p`'s
 /// component `c` on tangent `2·(p − first) + c`; the others are constants.
 #[inline]
@@ -612,6 +804,16 @@ impl Compiled {
         if self.error.is_some() {
             return ([f64::NAN; 2], [[f64::NAN; 2]; 2]);
         }
+        match self.code.len() {
+            0..=16 => run_jx(&self.code, &mut [JX_ZERO; 16], x, nbrs),
+            17..=STACK_REGS => run_jx(&self.code, &mut [JX_ZERO; STACK_REGS], x, nbrs),
+            _ => self.eval_jacobian_x_dual(x, nbrs),
+        }
+    }
+
+    /// [`Compiled::eval_jacobian_x`] by the generic pass over `Dual<f64, 2>` (long tapes, and
+    /// the reference the lane-parallel pass is tested against).
+    fn eval_jacobian_x_dual(&self, x: [f64; 2], nbrs: &[[f64; 2]]) -> ([f64; 2], [[f64; 2]; 2]) {
         let out = run_tiered(&self.code, |k| {
             seeded::<f64, 2>(Self::point_input(x, nbrs, k), k, 0)
         });
@@ -758,4 +960,114 @@ pub fn all_finite<const N: usize>(v: [f64; N]) -> bool {
 /// All entries finite.
 pub fn jac_finite(j: &[[f64; 2]; 2]) -> bool {
     j.iter().flatten().all(|c| c.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::build::*;
+
+    /// Expressions with every instruction, scalar and vector forms, zero tangents meeting
+    /// infinite or undefined values, and tapes for both stack tiers.
+    fn family() -> Vec<DynExpr> {
+        let s0 = comp(x(), 0);
+        let s1 = comp(sub(x(), nbr(0)), 1);
+        let mut out = vec![
+            paper_coupled(),
+            paper_linear(),
+            add(mul(cst(-2.0), x()), nbr(1)),
+            neg(x()),
+            mul(x(), x()),
+            mul(s0.clone(), x()),
+            mul(x(), nbr(0)),
+            mul(cst(0.0), nbr(0)),
+            div(x(), s1.clone()),
+            div(nbr(0), add(s0.clone(), cst(1.0))),
+            div(cvec(1.0, 2.0), s0.clone()),
+            pow(x(), 3),
+            pow(x(), -2),
+            pow(x(), 0),
+            pow(sub(x(), nbr(0)), 2),
+            vec2(s1.clone(), mul(s0.clone(), s1.clone())),
+            vec2(cst(0.0), s0.clone()),
+            mul(norm(x()), x()),
+            mul(norm(sub(x(), x())), x()),
+            mul(dot(x(), x()), nbr(0)),
+            mul(dot(x(), nbr(1)), x()),
+            add(mul(dot(nbr(0), nbr(1)), x()), nbr(0)),
+            mul(cst(f64::INFINITY), nbr(0)),
+            mul(div(cst(1.0), cst(0.0)), x()),
+            mul(cst(f64::NAN), x()),
+            consensus(&[0, 1], 0.5),
+        ];
+        for f in [
+            Func::Sin,
+            Func::Cos,
+            Func::Tan,
+            Func::Exp,
+            Func::Log,
+            Func::Sqrt,
+            Func::Tanh,
+            Func::Abs,
+        ] {
+            out.push(func(f, x()));
+            out.push(mul(func(f, s0.clone()), nbr(0)));
+            out.push(add(func(f, sub(x(), nbr(0))), nbr(1)));
+            out.push(mul(func(f, comp(nbr(1), 0)), x()));
+        }
+        // Long tapes: the 64-register tier and the heap.
+        for m in [12, 40, 70] {
+            let e = (0..m)
+                .map(|i| sin(add(mul(cst(0.1 * (i + 1) as f64), x()), nbr(0))))
+                .reduce(add);
+            out.extend(e);
+        }
+        out
+    }
+
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    #[test]
+    fn the_lane_parallel_jacobian_pass_gives_the_dual_pass_bits() {
+        let special = [0.0, -0.0, 1.0, -1.0, f64::INFINITY, f64::NAN, 1e-300];
+        let mut tiers = [false; 3];
+        for e in family() {
+            let c = Compiled::new(&e, 2);
+            assert!(c.error().is_none(), "{:?}", c.error());
+            tiers[match c.len() {
+                0..=16 => 0,
+                17..=STACK_REGS => 1,
+                _ => 2,
+            }] = true;
+            // Points spread over [−3, 3]² (an irrational rotation), then the special values.
+            let p = |i: f64| [3.0 * (1.7 * i).sin(), 3.0 * (2.3 * i + 0.4).cos()];
+            let mut points: Vec<([f64; 2], [[f64; 2]; 2])> = (0..40)
+                .map(f64::from)
+                .map(|i| (p(i), [p(i + 100.0), p(i + 200.0)]))
+                .collect();
+            for &a in &special {
+                for &b in &special {
+                    points.push(([a, b], [[b, a], [1.0, 0.5]]));
+                    points.push(([0.5, -0.25], [[a, b], [b, a]]));
+                }
+            }
+            for (x, n) in points {
+                let (v, j) = c.eval_jacobian_x(x, &n);
+                let (vd, jd) = c.eval_jacobian_x_dual(x, &n);
+                let all = v.iter().chain(j.iter().flatten());
+                let all_d = vd.iter().chain(jd.iter().flatten());
+                assert!(
+                    all.zip(all_d).all(|(a, b)| same(*a, *b)),
+                    "tape {c:?} at x = {x:?}, nbrs = {n:?}: {v:?} {j:?} vs {vd:?} {jd:?}"
+                );
+            }
+            // A missing neighbour is NaN in both.
+            let (v, _) = c.eval_jacobian_x([0.1, 0.2], &[]);
+            let (vd, _) = c.eval_jacobian_x_dual([0.1, 0.2], &[]);
+            assert!(v.iter().zip(&vd).all(|(a, b)| same(*a, *b)));
+        }
+        assert_eq!(tiers, [true; 3], "every register-file tier is exercised");
+    }
 }
