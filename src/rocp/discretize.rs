@@ -219,6 +219,38 @@ pub fn rk4_state(
     x
 }
 
+/// [`rk4_state`] with the state at the period's midpoint as well (the interior check point
+/// of [`rk4_step`], to the bit, without its sensitivities).
+pub fn rk4_state_mid(
+    f: &dyn Coupling,
+    nbrs: &[[f64; 2]],
+    x0: [f64; 2],
+    u: [f64; 2],
+    h: f64,
+    substeps: u32,
+) -> ([f64; 2], [f64; 2]) {
+    let s = even_substeps(substeps);
+    let dt = h / f64::from(s);
+    let g = |x: [f64; 2]| {
+        let v = f.eval(x, nbrs);
+        [v[0] + u[0], v[1] + u[1]]
+    };
+    let (mut x, mut mid) = (x0, x0);
+    for i in 0..s {
+        let k1 = g(x);
+        let k2 = g(axpy_v(x, dt / 2.0, k1));
+        let k3 = g(axpy_v(x, dt / 2.0, k2));
+        let k4 = g(axpy_v(x, dt, k3));
+        for c in 0..2 {
+            x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+        }
+        if i + 1 == s / 2 {
+            mid = x;
+        }
+    }
+    (x, mid)
+}
+
 /// RK4 state-only step of `ẋ = f(x, nbrs(t)) + u` over `dt` from time `t`, neighbours given as a
 /// function of time (used by the closed-loop simulation).
 pub fn rk4_plain(

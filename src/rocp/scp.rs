@@ -2,7 +2,7 @@
 //! identification of the binding constraint when it is infeasible.
 
 use super::discretize::{
-    offset, rk4_state, rk4_step, AffineMap, Discretization, Lin, Step, INNER, M2,
+    offset, rk4_state, rk4_state_mid, rk4_step, AffineMap, Discretization, Lin, Step, INNER, M2,
 };
 use super::hessian::{lagrangian_hessian, Weights};
 use super::problem::Problem;
@@ -228,6 +228,41 @@ impl<'a> Discrete<'a> {
         xs
     }
 
+    /// The rollout `x_0..x_N` of `us` ([`Discrete::rollout`]) and the defect that
+    /// [`Discrete::linearize`] gives along it, without the sensitivities: its samples' terms
+    /// are zero (a rollout meets its own dynamics to the bit), which leaves the interior
+    /// corridor violation; NaN when a state is not finite (as the samples' terms are then).
+    fn rollout_defect(&self, us: &[[f64; 2]]) -> (Vec<[f64; 2]>, f64) {
+        let p = self.p;
+        let mut xs = Vec::with_capacity(us.len() + 1);
+        let mut x = p.x0;
+        xs.push(x);
+        let mut defect = 0.0;
+        for (k, &u) in us.iter().enumerate() {
+            let rk4 = |substeps| {
+                let (next, mid) = rk4_state_mid(self.f, &p.nbr_pos, x, u, p.h, substeps);
+                (next, inner_violation_at(p, k, std::iter::once(mid)))
+            };
+            let (next, inner) = match (&self.affine, p.discretization) {
+                (Some(m), _) => {
+                    let s = m.step(x, u);
+                    (s.x, inner_violation(p, k, &s))
+                }
+                (None, Discretization::Rk4 { substeps }) => rk4(substeps),
+                (None, Discretization::Affine) => rk4(4),
+            };
+            if p.midpoints {
+                defect += inner;
+            }
+            if !(next[0].is_finite() && next[1].is_finite()) {
+                defect = f64::NAN;
+            }
+            x = next;
+            xs.push(x);
+        }
+        (xs, defect)
+    }
+
     /// Linearizations along `xs` (`x_0..x_{N-1}` used) and `us`, and the nonlinear ℓ1 defect
     /// `Σ ‖x_{k+1} − F(x_k, u_k)‖₁` plus the interior corridor violation.
     fn linearize(&self, xs: &[[f64; 2]], us: &[[f64; 2]]) -> (Vec<Lin>, f64) {
@@ -248,10 +283,15 @@ impl<'a> Discrete<'a> {
 
 /// Largest violation of the (tightened) corridor at the interior points of period `k`.
 fn inner_violation(p: &Problem, k: usize, s: &Step) -> f64 {
+    inner_violation_at(p, k, s.inner.iter().map(|i| i.x))
+}
+
+/// [`inner_violation`] at the interior points `xs` of period `k`.
+fn inner_violation_at(p: &Problem, k: usize, xs: impl Iterator<Item = [f64; 2]>) -> f64 {
     let mut v: f64 = 0.0;
-    for i in &s.inner {
+    for x in xs {
         for hp in &p.corridor.halfplanes {
-            v = v.max(hp.a[0] * i.x[0] + hp.a[1] * i.x[1] - p.corridor_rhs(hp.b, k + 1));
+            v = v.max(hp.a[0] * x[0] + hp.a[1] * x[1] - p.corridor_rhs(hp.b, k + 1));
         }
     }
     v
@@ -1141,13 +1181,12 @@ fn feasible_iterate(
     iterations: u32,
     tol_defect: f64,
 ) -> Option<Solution> {
-    let states = model.rollout(us);
+    let (states, inner) = model.rollout_defect(us);
     // NaN-safe: a non-finite violation is not feasible.
     let within = |v: f64, tol: f64| v.is_finite() && v <= tol;
     if !within(violation(p, &states, us), 1e-6 * scale(p)) {
         return None;
     }
-    let (_, inner) = model.linearize(&states, us);
     if !within(inner, tol_defect) {
         return None;
     }
