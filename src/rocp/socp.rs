@@ -141,11 +141,13 @@ pub fn assemble(
     xbar: &[[f64; 2]],
     delta: (f64, f64),
 ) -> Data {
+    // Capacities from the paper example's subproblems (with midpoints: about 62 entries,
+    // 27 rows and one cone per period): a hint, not a limit.
     let mut rows = Rows {
-        trip: Vec::with_capacity(32 * lay.n),
-        b: Vec::new(),
+        trip: Vec::with_capacity(64 * lay.n + 16),
+        b: Vec::with_capacity(28 * lay.n + 8),
         row: 0,
-        cones: Vec::new(),
+        cones: Vec::with_capacity(lay.n + 4),
         groups: Vec::with_capacity(11 * lay.n + 1),
     };
     dynamics_rows(&mut rows, p, lay, lin);
@@ -473,7 +475,8 @@ fn cost(
     hess: Option<&Hessian>,
 ) -> (CscMatrix<f64>, Vec<f64>) {
     let n = lay.n;
-    let mut trip = Vec::new();
+    // The upper triangles of the 4×4 blocks (3 entries at k = 0) and the terminal weight.
+    let mut trip = Vec::with_capacity(10 * n + 2);
     let mut q = vec![0.0; lay.nvar];
     for k in 0..n {
         let idx = [
