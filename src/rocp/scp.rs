@@ -1793,7 +1793,67 @@ fn connectivity_worst(p: &Problem) -> (usize, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::bisect_decided;
+    use super::{bisect_decided, Discrete};
+    use crate::dynamics::Compiled;
+    use crate::geometry::Dir;
+    use crate::rocp::problem::{build, Tightening};
+
+    #[test]
+    fn the_state_only_rollout_gives_the_linearization_defect_to_the_bit() {
+        let out = crate::check::check(include_str!("../../specs/paper_example.mitlsys"));
+        let Some(model) = out.model else {
+            panic!("{:#?}", out.diagnostics)
+        };
+        let mut violated = false;
+        for (i, ag) in model.agents.iter().enumerate() {
+            let nbrs: Vec<[f64; 2]> = ag
+                .neighbours
+                .iter()
+                .map(|&j| model.agents[j].start)
+                .collect();
+            let p = build(
+                &model,
+                i,
+                ag.start,
+                ag.start_cell,
+                Dir::NE,
+                0,
+                &nbrs,
+                Tightening::Nominal,
+            );
+            let p = match p {
+                Ok(p) => p,
+                Err(d) => panic!("{d:?}"),
+            };
+            let f = Compiled::for_agent(ag);
+            let model_i = Discrete::new(&p, &f);
+            // Gentle inputs stay inside the corridor; hard ones leave it between samples.
+            for scale in [0.5, 8.0, 40.0] {
+                let us: Vec<[f64; 2]> = (0..p.horizon)
+                    .map(|k| {
+                        [
+                            scale * (0.3 * k as f64).cos(),
+                            scale * (0.2 * k as f64).sin(),
+                        ]
+                    })
+                    .collect();
+                let (xs, d) = model_i.rollout_defect(&us);
+                assert_eq!(
+                    xs,
+                    model_i.rollout(&us),
+                    "agent {i}, scale {scale}: the rollout"
+                );
+                let (_, d_lin) = model_i.linearize(&xs, &us);
+                assert_eq!(d.to_bits(), d_lin.to_bits(), "agent {i}, scale {scale}");
+                violated |= d > 0.0;
+            }
+            // A non-finite state: both NaN.
+            let bad = vec![[f64::INFINITY, 0.0]; p.horizon];
+            let (xs, d) = model_i.rollout_defect(&bad);
+            assert!(d.is_nan() && model_i.linearize(&xs, &bad).1.is_nan());
+        }
+        assert!(violated, "some input leaves the corridor between samples");
+    }
 
     #[test]
     fn the_bisection_moves_on_decided_answers_only() {
