@@ -239,18 +239,7 @@ impl<'a> Discrete<'a> {
         xs.push(x);
         let mut defect = 0.0;
         for (k, &u) in us.iter().enumerate() {
-            let rk4 = |substeps| {
-                let (next, mid) = rk4_state_mid(self.f, &p.nbr_pos, x, u, p.h, substeps);
-                (next, inner_violation_at(p, k, std::iter::once(mid)))
-            };
-            let (next, inner) = match (&self.affine, p.discretization) {
-                (Some(m), _) => {
-                    let s = m.step(x, u);
-                    (s.x, inner_violation(p, k, &s))
-                }
-                (None, Discretization::Rk4 { substeps }) => rk4(substeps),
-                (None, Discretization::Affine) => rk4(4),
-            };
+            let (next, inner) = self.state_inner(k, x, u);
             if p.midpoints {
                 defect += inner;
             }
@@ -261,6 +250,39 @@ impl<'a> Discrete<'a> {
             xs.push(x);
         }
         (xs, defect)
+    }
+
+    /// The state after period `k` from `x` under `u` ([`Discrete::advance`]) and the interior
+    /// corridor violation of the period ([`inner_violation`] of [`Discrete::step`]), to the
+    /// bit, without the sensitivities.
+    fn state_inner(&self, k: usize, x: [f64; 2], u: [f64; 2]) -> ([f64; 2], f64) {
+        let p = self.p;
+        let rk4 = |substeps| {
+            let (next, mid) = rk4_state_mid(self.f, &p.nbr_pos, x, u, p.h, substeps);
+            (next, inner_violation_at(p, k, std::iter::once(mid)))
+        };
+        match (&self.affine, p.discretization) {
+            (Some(m), _) => {
+                let s = m.step(x, u);
+                (s.x, inner_violation(p, k, &s))
+            }
+            (None, Discretization::Rk4 { substeps }) => rk4(substeps),
+            (None, Discretization::Affine) => rk4(4),
+        }
+    }
+
+    /// The defect of [`Discrete::linearize`] along `xs` and `us`, to the bit, without the
+    /// linearizations.
+    fn defect(&self, xs: &[[f64; 2]], us: &[[f64; 2]]) -> f64 {
+        let mut defect = 0.0;
+        for (k, &u) in us.iter().enumerate() {
+            let (next, inner) = self.state_inner(k, xs[k], u);
+            defect += (xs[k + 1][0] - next[0]).abs() + (xs[k + 1][1] - next[1]).abs();
+            if self.p.midpoints {
+                defect += inner;
+            }
+        }
+        defect
     }
 
     /// Linearizations along `xs` (`x_0..x_{N-1}` used) and `us`, and the nonlinear ℓ1 defect
@@ -510,7 +532,9 @@ struct Candidate {
     mults: Multipliers,
     /// The subproblem's solution (every variable).
     z: Vec<f64>,
-    lins: Vec<Lin>,
+    /// The linearization at the candidate (`None` in a real-time run until it is accepted:
+    /// a run that stops at it never needs it).
+    lins: Option<Vec<Lin>>,
     defect: f64,
     viol: f64,
     merit: f64,
@@ -533,6 +557,7 @@ fn subproblem(
     delta: (f64, f64),
     lambda: f64,
     iterations: u32,
+    lazy: bool,
 ) -> Sub {
     let n = lay.n;
     let finite_m = |m: &M2| m.iter().flatten().all(|v| v.is_finite());
@@ -591,7 +616,12 @@ fn subproblem(
     }
     let j = cost_of(p, &nx, &nu);
     let curv = socp.hessian().map_or(0.0, |h| curvature(h, p, lay, &z));
-    let (nlins, defect) = model.linearize(&nx, &nu);
+    let (nlins, defect) = if lazy {
+        (None, model.defect(&nx, &nu))
+    } else {
+        let (l, d) = model.linearize(&nx, &nu);
+        (Some(l), d)
+    };
     let viol = state_violation(p, &nx);
     Sub::Ok(Candidate {
         nu: mults.max_dyn,
@@ -897,6 +927,7 @@ impl<'a> Scp<'a> {
             delta,
             self.lambda,
             self.iterations,
+            self.real_time,
         ) {
             Sub::Ok(c) => c,
             Sub::Stop(core) => return Flow::Stop(core),
@@ -925,6 +956,7 @@ impl<'a> Scp<'a> {
                 delta,
                 self.lambda,
                 self.iterations,
+                self.real_time,
             ) {
                 Sub::Ok(c2) => {
                     let r2 = (self.merit - c2.merit) / pred;
@@ -969,13 +1001,13 @@ impl<'a> Scp<'a> {
     /// Whether the accepted candidate is a KKT point of the ROCP itself (to `KKT_TOL`), with
     /// the subproblem's multipliers: the SCP has converged there, and the subproblem that
     /// would only confirm it is not solved.
-    fn is_kkt(&self, cand: &Candidate, delta: (f64, f64)) -> bool {
+    fn is_kkt(&self, cand: &Candidate, lins: &[Lin], delta: (f64, f64)) -> bool {
         let p = self.model.p;
         cand.slack <= self.tol_slack
             && cand.defect <= self.tol_defect
             && cand.viol <= self.tol_defect
             && {
-                let data = assemble(p, self.lay, &cand.lins, &self.us, &self.xs, delta);
+                let data = assemble(p, self.lay, lins, &self.us, &self.xs, delta);
                 let (res, compl) = kkt_residual(p, self.lay, &data, &cand.z, &cand.mults.all);
                 res <= KKT_TOL && compl <= KKT_TOL * (1.0 + cost_of(p, &cand.xs, &cand.us))
             }
@@ -983,17 +1015,32 @@ impl<'a> Scp<'a> {
 
     /// Takes the candidate as the new iterate; returns the run's verdict when it ends here
     /// (converged, a real-time iterate, or infeasible by slack), else updates λ and τ.
-    fn accept(&mut self, socp: &mut Socp, cand: Candidate, t: &Trial) -> Option<Core> {
+    fn accept(&mut self, socp: &mut Socp, mut cand: Candidate, t: &Trial) -> Option<Core> {
         let (p, tol_slack, tol_defect) = (self.model.p, self.tol_slack, self.tol_defect);
-        let same = lin_close(&self.lins, &cand.lins);
+        // Real-time iteration: the first accepted iterate whose own nonlinear prediction
+        // meets every constraint is returned, as a feasible plan (marked unconverged whether
+        // or not the tests below would find it converged: the plan is the same, and its
+        // linearization, which those tests need, is then never computed).
+        if self.real_time {
+            if let Some(sol) =
+                feasible_iterate(p, self.model, &cand.us, self.iterations, tol_defect)
+            {
+                return Some(Core::Feasible(sol));
+            }
+        }
+        let lins = match cand.lins.take() {
+            Some(l) => l,
+            None => self.model.linearize(&cand.xs, &cand.us).0,
+        };
+        let same = lin_close(&self.lins, &lins);
         let tr_inactive = t.step < 0.999 * t.delta.0 && t.xstep < 0.999 * t.delta.1;
         let restoring = self.viol > tol_defect;
-        let kkt = !restoring && tr_inactive && self.is_kkt(&cand, t.delta);
+        let kkt = !restoring && tr_inactive && self.is_kkt(&cand, &lins, t.delta);
         let slack = cand.slack;
         let cand_nu = cand.nu;
         self.us = cand.us;
         self.xs = cand.xs;
-        self.lins = cand.lins;
+        self.lins = lins;
         self.defect = cand.defect;
         self.viol = cand.viol;
         self.merit = cand.merit;
@@ -1034,15 +1081,6 @@ impl<'a> Scp<'a> {
                 iterations: self.iterations,
                 unconverged: false,
             }));
-        }
-        // Real-time iteration: the first accepted iterate whose own nonlinear prediction
-        // meets every constraint is returned (unconverged), as a feasible plan.
-        if self.real_time {
-            if let Some(sol) =
-                feasible_iterate(p, self.model, &self.us, self.iterations, tol_defect)
-            {
-                return Some(Core::Feasible(sol));
-            }
         }
         let grown = (10.0 * cand_nu).clamp(self.lambda, self.lambda_max);
         if (stationary || settled) && slack > tol_slack && self.lambda < self.lambda_max {
@@ -1254,6 +1292,7 @@ fn stall(s: &Stall, socp: &mut Socp, status: &str) -> Core {
         s.full,
         s.lambda_max,
         iterations,
+        false,
     ) {
         Sub::Ok(c) if c.slack > 100.0 * s.tol_slack && c.slack >= (1.0 - STALL_REL) * s.defect => {
             Core::Infeasible {
@@ -1799,7 +1838,7 @@ mod tests {
     use crate::rocp::problem::{build, Tightening};
 
     #[test]
-    fn the_state_only_rollout_gives_the_linearization_defect_to_the_bit() {
+    fn the_state_only_passes_give_the_linearization_defect_to_the_bit() {
         let out = crate::check::check(include_str!("../../specs/paper_example.mitlsys"));
         let Some(model) = out.model else {
             panic!("{:#?}", out.diagnostics)
@@ -1846,6 +1885,18 @@ mod tests {
                 let (_, d_lin) = model_i.linearize(&xs, &us);
                 assert_eq!(d.to_bits(), d_lin.to_bits(), "agent {i}, scale {scale}");
                 violated |= d > 0.0;
+                // Off the rollout (states moved), the defect alone equals the linearization's.
+                let moved: Vec<[f64; 2]> = xs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, x)| [x[0] + 0.01 * (k as f64).sin(), x[1] - 0.02])
+                    .collect();
+                let d_moved = model_i.defect(&moved, &us);
+                assert_eq!(
+                    d_moved.to_bits(),
+                    model_i.linearize(&moved, &us).1.to_bits()
+                );
+                assert!(d_moved > 0.0);
             }
             // A non-finite state: both NaN.
             let bad = vec![[f64::INFINITY, 0.0]; p.horizon];
