@@ -1,4 +1,5 @@
-//! The module graph is layered: no two files of `src/` import each other.
+//! The module graph is layered: no two files of `src/` import each other; and the core does no
+//! I/O (no printing, environment, files or standard streams outside `src/cli/` and `main.rs`).
 //!
 //! Every path a file names (`crate::a::b::Item`, `super::b::Item`, `self::b`, or a bare
 //! `b::Item` after `use`) is resolved to the file of the longest module prefix it names; a
@@ -11,7 +12,9 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// Module path (`["rocp", "scp"]`) → file, for every `.rs` file under `src/`.
+/// Module path (`["rocp", "scp"]`) → file, for every `.rs` file under `src/` except
+/// `main.rs` (the binary's root, not a module of the library: it and `lib.rs` would both be
+/// the empty path).
 fn modules(src: &Path) -> BTreeMap<Vec<String>, PathBuf> {
     let mut out = BTreeMap::new();
     let mut stack = vec![src.to_path_buf()];
@@ -22,7 +25,7 @@ fn modules(src: &Path) -> BTreeMap<Vec<String>, PathBuf> {
                 stack.push(p);
                 continue;
             }
-            if p.extension().is_none_or(|x| x != "rs") {
+            if p.extension().is_none_or(|x| x != "rs") || p == src.join("main.rs") {
                 continue;
             }
             let rel = p.strip_prefix(src).expect("under src");
@@ -257,4 +260,44 @@ fn no_two_source_files_import_each_other() {
         cycles.is_empty(),
         "files that import each other: {cycles:#?}"
     );
+}
+
+/// What the core may not name: printing, the environment, files and the standard streams
+/// (the CLI, `src/cli/` and `src/main.rs`, does the I/O; `ARCHITECTURE.md`).
+const CORE_IO: [&str; 10] = [
+    "println!",
+    "eprintln!",
+    "print!",
+    "eprint!",
+    "dbg!",
+    "std::env",
+    "env::var",
+    "std::fs",
+    "std::io::stdout",
+    "std::io::stderr",
+];
+
+#[test]
+fn the_core_prints_nothing_and_reads_no_environment_or_file() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut found = Vec::new();
+    let mut core_files = 0;
+    // `modules` leaves out `main.rs`; the rest of the CLI is `src/cli/`.
+    for (m, p) in modules(&src) {
+        if m.first().is_some_and(|c| c == "cli") {
+            continue;
+        }
+        core_files += 1;
+        let code = code_of(&std::fs::read_to_string(&p).expect("read a source file"));
+        for what in CORE_IO {
+            if code.contains(what) {
+                found.push(format!("{}: {what}", p.display()));
+            }
+        }
+    }
+    assert!(
+        core_files > 50,
+        "the core's files were found ({core_files})"
+    );
+    assert!(found.is_empty(), "I/O in the core:\n{}", found.join("\n"));
 }
