@@ -172,12 +172,39 @@ struct Solver<'a> {
     beq: &'a [f64],
 }
 
+/// The largest `|v_i|` (0 for none; NaN entries ignored, as `f64::max` ignores them), by
+/// four running maxima: a maximum is exact in any order, so this is the value of one running
+/// maximum, with a quarter of its dependency chain.
 fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+    let mut m = [0.0f64; 4];
+    let mut quads = v.chunks_exact(4);
+    for q in &mut quads {
+        for (mi, x) in m.iter_mut().zip(q) {
+            *mi = mi.max(x.abs());
+        }
+    }
+    for x in quads.remainder() {
+        m[0] = m[0].max(x.abs());
+    }
+    m[0].max(m[1]).max(m[2].max(m[3]))
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `(dot(a, b), dot(c, d))` in one pass when the four have one length (two independent
+/// sums, each in `dot`'s order from `dot`'s −0.0: the same bits, their chains side by side).
+fn dot2(a: &[f64], b: &[f64], c: &[f64], d: &[f64]) -> (f64, f64) {
+    if !(a.len() == b.len() && b.len() == c.len() && c.len() == d.len()) {
+        return (dot(a, b), dot(c, d));
+    }
+    let (mut s, mut t) = (-0.0, -0.0);
+    for (((x, y), u), v) in a.iter().zip(b).zip(c).zip(d) {
+        s += x * y;
+        t += u * v;
+    }
+    (s, t)
 }
 
 /// How far a warm start's slacks and duals are pushed into the cone. Measured on the
@@ -435,23 +462,29 @@ impl Solver<'_> {
     }
 
     /// Whether the point meets the tolerances (clarabel's criteria: the residuals relative to
-    /// the data and the products, the gap absolute or relative to the smaller objective).
-    fn converged(&self, pt: &Point, r: &Residuals, set: &Settings) -> Option<bool> {
-        let gap = dot(&pt.s, &pt.z);
-        let pcost = 0.5 * dot(&pt.x, &r.px) + dot(&self.st.q, &pt.x);
-        let dcost = pcost + dot(&pt.y, &r.ry) + dot(&pt.z, &r.rz) - gap;
-        let pres = inf_norm(&r.ry).max(inf_norm(&r.rz))
-            / 1f64.max(inf_norm(self.qp.b)).max(inf_norm(&r.gx));
-        let dres = inf_norm(&r.rx) / 1f64.max(inf_norm(self.qp.q)).max(inf_norm(&r.px));
+    /// the data and the products, the gap absolute or relative to the smaller objective), and
+    /// the gap `s·z`; `(nb, nq)` = `(‖b‖∞, ‖q‖∞)`, the same at every iterate.
+    fn converged(
+        &self,
+        pt: &Point,
+        r: &Residuals,
+        set: &Settings,
+        (nb, nq): (f64, f64),
+    ) -> Option<(bool, f64)> {
+        let (gap, zrz) = dot2(&pt.s, &pt.z, &pt.z, &r.rz);
+        let (xpx, qx) = dot2(&pt.x, &r.px, &self.st.q, &pt.x);
+        let pcost = 0.5 * xpx + qx;
+        let dcost = pcost + dot(&pt.y, &r.ry) + zrz - gap;
+        let pres = inf_norm(&r.ry).max(inf_norm(&r.rz)) / 1f64.max(nb).max(inf_norm(&r.gx));
+        let dres = inf_norm(&r.rx) / 1f64.max(nq).max(inf_norm(&r.px));
         let gap_rel = gap / 1f64.max(pcost.abs().min(dcost.abs()));
         if !(pres.is_finite() && dres.is_finite() && gap.is_finite()) {
             return None;
         }
-        Some(
-            pres <= set.tol_feas
-                && dres <= set.tol_feas
-                && (gap <= set.tol_gap || gap_rel <= set.tol_gap),
-        )
+        let done = pres <= set.tol_feas
+            && dres <= set.tol_feas
+            && (gap <= set.tol_gap || gap_rel <= set.tol_gap);
+        Some((done, gap))
     }
 
     /// The starting point from a previous solution: its `x`, `y`, `z` and the slacks of `x`
@@ -505,11 +538,12 @@ impl Solver<'_> {
             wdz,
             ..
         } = w;
+        let data = (inf_norm(self.qp.b), inf_norm(self.qp.q));
         for it in 0..=set.max_iter {
             self.residuals(&pt, r);
-            match self.converged(&pt, r, &set) {
+            let gap = match self.converged(&pt, r, &set, data) {
                 None => return Outcome::Stopped("non-finite iterate"),
-                Some(true) => {
+                Some((true, _)) => {
                     let mut z = pt.y;
                     z.extend_from_slice(&pt.z);
                     return Outcome::Solved {
@@ -518,9 +552,9 @@ impl Solver<'_> {
                         iterations: it,
                     };
                 }
-                Some(false) if it == set.max_iter => break,
-                Some(false) => {}
-            }
+                Some((false, _)) if it == set.max_iter => break,
+                Some((false, gap)) => gap,
+            };
             if !sc.update(&k, &pt.s, &pt.z) {
                 return Outcome::Stopped("left the cone");
             }
@@ -534,7 +568,8 @@ impl Solver<'_> {
             }
             let alpha_aff = k.max_step2((&pt.s, &aff.ds), (&pt.z, &aff.dz), 1.0);
             let sigma = (1.0 - alpha_aff).powi(3);
-            let mu = dot(&pt.s, &pt.z) / degree;
+            // The gap of this iterate, as `converged` summed it.
+            let mu = gap / degree;
             // Corrector: ds_rhs = −λ∘λ − (WΔs_a)∘(W⁻¹Δz_a) + σμe.
             corrector_rhs(&k, sc, aff, ll, sigma * mu, (wds, wdz), rhs);
             if !self.direction(sc, r, rhs, d) {
@@ -562,8 +597,39 @@ impl Solver<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::structure::tests::{data_qp, qp_data};
+    use super::structure::tests::{data_qp, qp_data, uniform};
     use super::*;
+
+    #[test]
+    fn the_split_reductions_give_the_sequential_ones_to_the_bit() {
+        let mut u = uniform(3);
+        let specials = [0.0, -0.0, f64::NAN, f64::INFINITY, -f64::INFINITY, 1e-300];
+        for n in 0..40 {
+            let mut v: Vec<Vec<f64>> = (0..4)
+                .map(|_| (0..n).map(|_| u() * 10.0).collect())
+                .collect();
+            // Special values in some vectors, and all −0.0 products in one case.
+            if n > 2 {
+                v[0][n / 2] = specials[n % specials.len()];
+                v[3][1] = specials[(n + 1) % specials.len()];
+            }
+            if n == 7 {
+                v[0] = vec![-0.0; n];
+                v[1] = vec![1.0; n];
+            }
+            let seq_max = v[0].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert_eq!(inf_norm(&v[0]).to_bits(), seq_max.to_bits(), "n = {n}");
+            let (s, t) = dot2(&v[0], &v[1], &v[2], &v[3]);
+            let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+            assert!(
+                same(s, dot(&v[0], &v[1])) && same(t, dot(&v[2], &v[3])),
+                "n = {n}"
+            );
+        }
+        // Lengths that differ: each pair as `dot` zips it.
+        let (a, b) = (vec![1.0, 2.0, 3.0], vec![4.0, 5.0]);
+        assert_eq!(dot2(&a, &b, &b, &a), (dot(&a, &b), dot(&b, &a)));
+    }
 
     /// A point strictly inside the cone of `k`, its entries drawn from `seed`.
     fn interior(k: &Cones, seed: f64) -> Vec<f64> {
