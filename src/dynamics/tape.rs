@@ -1000,16 +1000,7 @@ mod tests {
             mul(cst(f64::NAN), x()),
             consensus(&[0, 1], 0.5),
         ];
-        for f in [
-            Func::Sin,
-            Func::Cos,
-            Func::Tan,
-            Func::Exp,
-            Func::Log,
-            Func::Sqrt,
-            Func::Tanh,
-            Func::Abs,
-        ] {
+        for f in FUNCS {
             out.push(func(f, x()));
             out.push(mul(func(f, s0.clone()), nbr(0)));
             out.push(add(func(f, sub(x(), nbr(0))), nbr(1)));

@@ -200,23 +200,7 @@ pub fn rk4_state(
     h: f64,
     substeps: u32,
 ) -> [f64; 2] {
-    let s = even_substeps(substeps);
-    let dt = h / f64::from(s);
-    let g = |x: [f64; 2]| {
-        let v = f.eval(x, nbrs);
-        [v[0] + u[0], v[1] + u[1]]
-    };
-    let mut x = x0;
-    for _ in 0..s {
-        let k1 = g(x);
-        let k2 = g(axpy_v(x, dt / 2.0, k1));
-        let k3 = g(axpy_v(x, dt / 2.0, k2));
-        let k4 = g(axpy_v(x, dt, k3));
-        for c in 0..2 {
-            x[c] += dt / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
-        }
-    }
-    x
+    rk4_state_mid(f, nbrs, x0, u, h, substeps).0
 }
 
 /// [`rk4_state`] with the state at the period's midpoint as well (the interior check point
