@@ -541,8 +541,9 @@ impl Jx {
 /// `f` and `∂f/∂x` in one lane-parallel forward pass over `regs` (at least `code.len()`
 /// registers, a power of two; indices are taken modulo their number): the same operations on
 /// the same values as the generic pass over `Dual<f64, 2>` with `x` seeded, so the same bits.
-/// Both lanes are always computed: a scalar register holds equal lanes, and a scalar
-/// instruction reads only scalar registers, so its lane 1 is its lane 0.
+/// Both lanes are computed (a scalar's functions and powers once, then copied): a scalar
+/// register holds equal lanes, and a scalar instruction reads only scalar registers, so its
+/// lane 1 is its lane 0.
 #[inline]
 fn run_jx<const N: usize>(
     code: &[Instr],
@@ -582,15 +583,18 @@ fn run_jx<const N: usize>(
             Op::Div(a, b) => g(a).div(g(b)),
             Op::Powi(a, 2) => g(a).sqr(),
             Op::Powi(_, 0) => Jx::constant([1.0; 2]),
+            // A transcendental function of a scalar once, not once per (equal) lane.
             Op::Powi(a, n) => {
                 let a = g(a);
-                let (p0, p1) = (powi_slope(a.v[0], n), powi_slope(a.v[1], n));
+                let p0 = powi_slope(a.v[0], n);
+                let p1 = if ins.vec { powi_slope(a.v[1], n) } else { p0 };
                 Jx::chain([p0.0, p1.0], [p0.1, p1.1], a.t)
             }
             Op::Func(f, a) => {
                 let a = g(a);
                 let f = FUNCS[usize::from(f) & 7];
-                let (p0, p1) = (func_slope(a.v[0], f), func_slope(a.v[1], f));
+                let p0 = func_slope(a.v[0], f);
+                let p1 = if ins.vec { func_slope(a.v[1], f) } else { p0 };
                 Jx::chain([p0.0, p1.0], [p0.1, p1.1], a.t)
             }
             Op::Norm(a) => {
@@ -987,6 +991,8 @@ mod tests {
             pow(x(), 3),
             pow(x(), -2),
             pow(x(), 0),
+            mul(pow(s0.clone(), 3), x()),
+            mul(pow(s1.clone(), -1), nbr(1)),
             pow(sub(x(), nbr(0)), 2),
             vec2(s1.clone(), mul(s0.clone(), s1.clone())),
             vec2(cst(0.0), s0.clone()),
