@@ -162,6 +162,18 @@ pub const TRAJECTORY_BYTES_PER_SUBSTEP: u64 = 24;
 pub const SUBSTEPS_PER_SAMPLE: u64 = 10;
 
 impl Model {
+    /// The start positions of agent `i`'s neighbours, in the order of `Agent::neighbours` (the
+    /// neighbour slots; NaN for an index outside the model, which a checked model never has;
+    /// none for an agent outside it).
+    pub fn neighbour_starts(&self, i: usize) -> Vec<[f64; 2]> {
+        self.agents.get(i).map_or_else(Vec::new, |a| {
+            a.neighbours
+                .iter()
+                .map(|&j| self.agents.get(j).map_or([f64::NAN; 2], |b| b.start))
+                .collect()
+        })
+    }
+
     /// Estimated bytes of the validation trajectories of all agents over `steps` transitions
     /// (saturating). Validation should compare it with `limits.max_memory` before simulating.
     pub fn trajectory_bytes(&self, steps: u64) -> u64 {

@@ -93,7 +93,7 @@ fn connectivity_binds_when_the_neighbour_is_too_far_behind() {
         let mut model = model_with(&[[0.0, 0.0], nb], 60.0, (1, 4));
         model.agents[0].sensing = r;
         model.agents[1].sensing = r;
-        let xj = nbr_starts(&model, 0);
+        let xj = model.neighbour_starts(0);
         let p = build(
             &model,
             0,
@@ -327,7 +327,7 @@ fn tightening_that_leaves_too_little_input_is_named_against_the_nominal_problem(
 #[test]
 fn builder_errors_are_diagnostics() {
     let model = paper_model(60.0);
-    let xj = nbr_starts(&model, 0);
+    let xj = model.neighbour_starts(0);
     // (0,5) → N is (0,6), centre y = 10.39 > 10.
     let e = build(
         &model,
@@ -409,7 +409,7 @@ impl Coupling for Broken {
 fn solver_failures_and_limits_are_never_infeasibility() {
     let model = paper_model(60.0);
     let ag = &model.agents[0];
-    let nb = nbr_starts(&model, 0);
+    let nb = model.neighbour_starts(0);
     let mut p = build(
         &model,
         0,

@@ -14,7 +14,7 @@ fn closed_loop_with_static_neighbours_reaches_the_terminal_set() {
     for (i, dir) in [(0usize, Dir::S), (1, Dir::NE), (2, Dir::NW)] {
         let ag = &model.agents[i];
         let f = paper_coupling(i);
-        let nb = nbr_starts(&model, i);
+        let nb = model.neighbour_starts(i);
         let p = build(
             &model,
             i,
@@ -67,7 +67,7 @@ fn closed_loop_absorbs_moving_neighbours() {
     let model = paper_model(60.0);
     let ag = &model.agents[2];
     let f = paper_coupling(2);
-    let nb = nbr_starts(&model, 2);
+    let nb = model.neighbour_starts(2);
     let p = build(
         &model,
         2,

@@ -172,7 +172,7 @@ fn linear_coupling_needs_one_iteration_and_matches_the_exact_lq() {
         b: vec![0.25],
         c: [0.1, -0.2],
     };
-    let xj = nbr_starts(&model, 0);
+    let xj = model.neighbour_starts(0);
     for dir in Dir::ALL {
         let mut p = build(
             &model,

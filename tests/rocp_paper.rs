@@ -17,7 +17,7 @@ fn paper_example_converges_in_every_direction() {
     let mut table = String::new();
     for (i, ag) in model.agents.iter().enumerate() {
         let f = paper_coupling(i);
-        let nb = nbr_starts(&model, i);
+        let nb = model.neighbour_starts(i);
         for dir in Dir::ALL {
             if !model.grid.contains(ag.start_cell.step(dir)) {
                 let _ = writeln!(

@@ -14,7 +14,7 @@ use serde_json::Value;
 fn report_of_a_feasible_paper_instance() {
     let model = paper_model(60.0);
     let ag = &model.agents[0];
-    let nb = nbr_starts(&model, 0);
+    let nb = model.neighbour_starts(0);
     let p = build(
         &model,
         0,
@@ -171,7 +171,7 @@ fn from_json(j: &Value) -> Problem {
 fn json_export_is_complete() {
     let model = paper_model(60.0);
     let ag = &model.agents[1];
-    let nb = nbr_starts(&model, 1);
+    let nb = model.neighbour_starts(1);
     let rho: Vec<f64> = (0..=12).map(|k| 0.001 * k as f64).collect();
     let p = build(
         &model,
@@ -212,7 +212,7 @@ fn diagnostics_quote_the_binding_numbers() {
     // example, where ρ(h) exceeds r_h).
     let model = paper_model(60.0);
     let ag = &model.agents[0];
-    let nb = nbr_starts(&model, 0);
+    let nb = model.neighbour_starts(0);
     let rho: Vec<f64> = (0..=12).map(|k| 3.1 * k as f64).collect();
     let p = build(
         &model,
@@ -233,7 +233,7 @@ fn diagnostics_quote_the_binding_numbers() {
     out.push('\n');
     // Connectivity: the terminal ball of a2's S transition lies beyond a1's sensing radius.
     let ag = &model.agents[1];
-    let nb = nbr_starts(&model, 1);
+    let nb = model.neighbour_starts(1);
     let p = build(
         &model,
         1,
@@ -257,7 +257,7 @@ fn diagnostics_quote_the_binding_numbers() {
 fn outcomes_and_closed_loops_serialize() {
     let model = paper_model(60.0);
     let ag = &model.agents[2];
-    let nb = nbr_starts(&model, 2);
+    let nb = model.neighbour_starts(2);
     let p = build(
         &model,
         2,

@@ -69,11 +69,7 @@ fn sweep(values: &[f64]) -> (usize, usize, Vec<String>) {
         let model = spec(umax);
         let compiled: Vec<Compiled> = model.agents.iter().map(Compiled::for_agent).collect();
         for (i, ag) in model.agents.iter().enumerate() {
-            let nbrs: Vec<[f64; 2]> = ag
-                .neighbours
-                .iter()
-                .map(|&j| model.agents[j].start)
-                .collect();
+            let nbrs = model.neighbour_starts(i);
             let ctx: Vec<_> = ag
                 .neighbours
                 .iter()

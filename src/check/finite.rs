@@ -8,13 +8,9 @@ use crate::model::Model;
 
 pub(super) fn dynamics_at_start(model: &Model) -> Vec<Diagnostic> {
     let mut out = Vec::new();
-    for a in &model.agents {
+    for (i, a) in model.agents.iter().enumerate() {
         let f = Compiled::for_agent(a);
-        let nbrs: Vec<[f64; 2]> = a
-            .neighbours
-            .iter()
-            .map(|&j| model.agents[j].start)
-            .collect();
+        let nbrs = model.neighbour_starts(i);
         let v = f.eval(a.start, &nbrs);
         if all_finite(v) {
             continue;

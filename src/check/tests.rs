@@ -19,6 +19,20 @@ fn model(src: &str) -> Model {
 }
 
 #[test]
+fn neighbour_starts_follow_the_neighbour_slots() {
+    let m = model(include_str!("../../specs/paper_example.mitlsys"));
+    assert_eq!(
+        m.neighbour_starts(0),
+        [m.agents[1].start, m.agents[2].start]
+    );
+    assert_eq!(
+        m.neighbour_starts(1),
+        [m.agents[0].start, m.agents[2].start]
+    );
+    assert!(m.neighbour_starts(m.agents.len()).is_empty());
+}
+
+#[test]
 fn paper_example_model() {
     let src = include_str!("../../specs/paper_example.mitlsys");
     let m = model(src);

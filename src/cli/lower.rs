@@ -291,13 +291,7 @@ fn transition(args: &Args, model: &mitlc::model::Model) -> Result<Transition, i3
         }
     };
     let (x0, nbr_pos): ([f64; 2], Vec<[f64; 2]>) = if args.from_start {
-        (
-            ag.start,
-            ag.neighbours
-                .iter()
-                .map(|&j| model.agents[j].start)
-                .collect(),
-        )
+        (ag.start, model.neighbour_starts(i))
     } else {
         (
             model.grid.center(cell),

@@ -1845,11 +1845,7 @@ mod tests {
         };
         let mut violated = false;
         for (i, ag) in model.agents.iter().enumerate() {
-            let nbrs: Vec<[f64; 2]> = ag
-                .neighbours
-                .iter()
-                .map(|&j| model.agents[j].start)
-                .collect();
+            let nbrs = model.neighbour_starts(i);
             let p = build(
                 &model,
                 i,

@@ -94,13 +94,7 @@ pub fn tightening(
 fn start_positions(model: &Model, key: &TransitionKey) -> ([f64; 2], Vec<[f64; 2]>) {
     let ag = &model.agents[key.agent];
     if key.initial {
-        (
-            ag.start,
-            ag.neighbours
-                .iter()
-                .map(|&j| model.agents[j].start)
-                .collect(),
-        )
+        (ag.start, model.neighbour_starts(key.agent))
     } else {
         (
             model.grid.center(key.cell),

@@ -187,15 +187,6 @@ pub fn paper_coupling(i: usize) -> Paper {
     }
 }
 
-/// Positions of agent `i`'s neighbours held at their starts.
-pub fn nbr_starts(model: &Model, i: usize) -> Vec<[f64; 2]> {
-    model.agents[i]
-        .neighbours
-        .iter()
-        .map(|&j| model.agents[j].start)
-        .collect()
-}
-
 /// The ROCP of agent `i` (0-based) from its start cell in direction `dir`, at sample 0,
 /// nominal, neighbours at their starts; `None` if the target cell is outside the workspace.
 pub fn start_problem(model: &Model, i: usize, dir: mitlc::geometry::Dir) -> Option<Problem> {
@@ -203,7 +194,7 @@ pub fn start_problem(model: &Model, i: usize, dir: mitlc::geometry::Dir) -> Opti
     if !model.grid.contains(ag.start_cell.step(dir)) {
         return None;
     }
-    let nb = nbr_starts(model, i);
+    let nb = model.neighbour_starts(i);
     let p = build(
         model,
         i,
