@@ -12,6 +12,7 @@ pub mod progress;
 pub mod rational;
 pub mod render;
 pub mod span;
+pub mod subsume;
 pub mod suggest;
 
 pub mod ast;

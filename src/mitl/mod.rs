@@ -37,4 +37,17 @@ pub trait TimedAutomaton {
     fn initial(&self, letter: Letter) -> Vec<Self::State>;
     fn successors(&self, s: &Self::State, delay: &Q, letter: Letter) -> Vec<Self::State>;
     fn accepting(&self, s: &Self::State) -> u64;
+    /// The class of `s` for [`TimedAutomaton::simulated_by`]: states of different classes are
+    /// never compared. `None` (the default): every state is its own class.
+    fn sim_class(&self, _s: &Self::State) -> Option<u32> {
+        None
+    }
+    /// Whether `b` simulates `a`: `a` and `b` accept in the same way (same acceptance sets)
+    /// and for every delay and letter, every successor of `a` is simulated by a successor of
+    /// `b` (so every run from `a`, accepting or not, is matched step by step from `b`). A
+    /// preorder; the default is equality. The subsumption searches
+    /// (`crate::subsume`, docs/search.md) rely on it.
+    fn simulated_by(&self, a: &Self::State, b: &Self::State) -> bool {
+        a == b
+    }
 }

@@ -423,14 +423,14 @@ pub fn witness_with_step(
 /// A node of the emptiness graph: an automaton state, either right after reading a position
 /// (`waiting == false`) or after some positive delay, before reading the next position.
 #[derive(Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
-struct Node {
-    state: TbaState,
-    waiting: bool,
+pub(super) struct Node {
+    pub(super) state: TbaState,
+    pub(super) waiting: bool,
 }
 
 /// A step of the emptiness graph: `None` lets one tick elapse; `Some(a)` reads the letter `a`
 /// (after the fixed step, when there is one).
-type Step = Option<Letter>;
+pub(super) type Step = Option<Letter>;
 
 /// `s` after one more tick (clocks saturated); `None` when the invariant of its location
 /// forbids it, or (`only_if_changed`) when every active clock is already saturated.
@@ -470,11 +470,17 @@ fn witness_impl(
     // instead of O(states × delays × edges). Every cycle reads a letter (tick steps between
     // waiting states strictly increase a clock), and only states after a position carry
     // acceptance, so accepting components are those of the runs.
+    // A lasso found with subsumption first (sound, not complete: when it finds none, the
+    // exhaustive exploration below decides).
+    if let Some(word) = subsumed_witness(tba, max_states, fixed, budget)? {
+        return Ok(Some(word));
+    }
     let init = initial_nodes(tba);
     let mut succ = Successors {
         tba,
         fixed,
         letter_cache: HashMap::new(),
+        complete: false,
     };
     let g = Graph::explore(
         init,
@@ -490,7 +496,7 @@ fn witness_impl(
 }
 
 /// The nodes after the first position: the initial state reading each letter of its edges.
-fn initial_nodes(tba: &Tba) -> Vec<(Node, Step)> {
+pub(super) fn initial_nodes(tba: &Tba) -> Vec<(Node, Step)> {
     let zero = TbaState {
         loc: 0,
         clocks: vec![0; tba.clocks.len()].into_boxed_slice(),
@@ -520,16 +526,19 @@ fn initial_nodes(tba: &Tba) -> Vec<(Node, Step)> {
 
 /// The successors of a node of [`witness_impl`]'s graph, with the letters of each core's
 /// edges computed once.
-struct Successors<'a> {
-    tba: &'a Tba,
-    fixed: Option<(u32, i128)>,
-    letter_cache: HashMap<u32, Vec<Letter>>,
+pub(super) struct Successors<'a> {
+    pub(super) tba: &'a Tba,
+    pub(super) fixed: Option<(u32, i128)>,
+    pub(super) letter_cache: HashMap<u32, Vec<Letter>>,
+    /// Also the tick of a waiting state whose clocks are all saturated (the same state): the
+    /// replay of a subsumption cycle needs every step a weaker state has.
+    pub(super) complete: bool,
 }
 
 impl Successors<'_> {
     #[inline]
-    fn push(&mut self, n: &Node, out: &mut Vec<(Node, Step)>) {
-        let (tba, fixed) = (self.tba, self.fixed);
+    pub(super) fn push(&mut self, n: &Node, out: &mut Vec<(Node, Step)>) {
+        let (tba, fixed, complete) = (self.tba, self.fixed, self.complete);
         let s = &n.state;
         let core = tba.locations[s.loc as usize].core;
         let letters = self.letter_cache.entry(core).or_insert_with(|| {
@@ -564,7 +573,7 @@ impl Successors<'_> {
             (Some((t, _)), _) => read(t, out),
             (None, true) => {
                 read(0, out);
-                if let Some(t) = tick(tba, s, true) {
+                if let Some(t) = tick(tba, s, !complete) {
                     out.push((
                         Node {
                             state: t,
@@ -650,6 +659,21 @@ fn lasso_word(
     lasso: &Lasso,
     fixed: Option<(u32, i128)>,
 ) -> LassoWord {
+    let label = |&(v, i): &(u32, usize)| g.adj[v as usize][i].1;
+    let prefix: Vec<Step> = lasso.prefix.iter().map(label).collect();
+    let cycle: Vec<Step> = lasso.cycle.iter().map(label).collect();
+    word_of_steps(tba, lasso.a0, &prefix, &cycle, fixed)
+}
+
+/// The lasso word of a run: the first letter, then the steps of the prefix and of the cycle
+/// (a tick, or a letter read after the fixed step or after the ticks before it).
+pub(super) fn word_of_steps(
+    tba: &Tba,
+    a0: Letter,
+    prefix: &[Step],
+    cycle: &[Step],
+    fixed: Option<(u32, i128)>,
+) -> LassoWord {
     let name = |a: Letter| -> BTreeSet<String> {
         tba.ir
             .props
@@ -659,16 +683,16 @@ fn lasso_word(
             .map(|(_, p)| p.clone())
             .collect()
     };
-    let mut letters = vec![name(lasso.a0)];
+    let mut letters = vec![name(a0)];
     let mut t: i128 = 0;
     let mut times = vec![rational::q(0)];
     // (ticks elapsed, letter read) of a step
-    let label = |(v, i): (u32, usize)| match (g.adj[v as usize][i].1, fixed) {
+    let label = |st: &Step| match (*st, fixed) {
         (None, _) => (1, None),
         (Some(a), Some((_, exact))) => (exact, Some(a)),
         (Some(a), None) => (0, Some(a)),
     };
-    for &st in &lasso.prefix {
+    for st in prefix {
         let (d, a) = label(st);
         t += d;
         if let Some(a) = a {
@@ -678,7 +702,7 @@ fn lasso_word(
     }
     let loop_start = letters.len();
     let mut period: i128 = 0;
-    for &st in &lasso.cycle {
+    for st in cycle {
         let (d, a) = label(st);
         t += d;
         period += d;
@@ -693,4 +717,109 @@ fn lasso_word(
         loop_start,
         period: rational::q(period) * tba.delta,
     }
+}
+
+/// A lasso word found by the subsumption search (`crate::subsume`), within `max_states`
+/// stored states and the budget: `Ok(None)` when it ends without one, which is no verdict.
+/// Nodes are those of [`witness_impl`]'s graph, compared by LU simulation
+/// (`TimedAutomaton::simulated_by`) when their locations and waiting flags agree; a cycle
+/// must also read a letter (an extra set, met by the states right after a position), so that
+/// its time diverges.
+fn subsumed_witness(
+    tba: &Tba,
+    max_states: usize,
+    fixed: Option<(u32, i128)>,
+    budget: &Budget,
+) -> Result<Option<LassoWord>, Stopped> {
+    use crate::mitl::TimedAutomaton;
+    use crate::subsume::{self, Forest, Unclosed};
+    let sets = tba.acceptance.len();
+    if sets >= 63 {
+        return Ok(None);
+    }
+    let read_bit = 1u64 << sets;
+    let full = tba.full_acceptance() | read_bit;
+    let acc = |n: &Node| node_acc(tba, n) | if n.waiting { 0 } else { read_bit };
+    let class = |n: &Node| u64::from(n.state.loc) << 1 | u64::from(n.waiting);
+    let sim = |a: &Node, b: &Node| a.waiting == b.waiting && tba.simulated_by(&a.state, &b.state);
+    let mut succ = Successors {
+        tba,
+        fixed,
+        letter_cache: HashMap::new(),
+        complete: false,
+    };
+    let mut forest: Forest<Node, Step> = Forest::new();
+    for (n, l) in initial_nodes(tba) {
+        let (c, a) = (class(&n), acc(&n));
+        forest.insert(None, Some(l), n, c, a, sim);
+    }
+    let max_bytes = budget.max_bytes.unwrap_or(u64::MAX);
+    let node_bytes = 2 * node_bytes(tba);
+    let mut look = 1usize << 10;
+    let mut buf = Vec::new();
+    let cycle = loop {
+        let next = forest.next();
+        if next.is_none() || forest.len() >= look {
+            look = forest.len().saturating_mul(2);
+            if let Some(c) = forest.accepting_cycle(full) {
+                break c;
+            }
+        }
+        let Some(i) = next else {
+            return Ok(None);
+        };
+        let n = forest.len();
+        if n > max_states {
+            return Ok(None);
+        }
+        if (i as u64).is_multiple_of(DEADLINE_STRIDE) {
+            if budget.expired() {
+                return Err(Stopped::Time(n));
+            }
+            let est = node_bytes.saturating_mul(n as u64);
+            if est > max_bytes {
+                return Err(Stopped::Memory(est, n));
+            }
+        }
+        buf.clear();
+        let node = forest.node(i).clone();
+        succ.push(&node, &mut buf);
+        for (m, l) in buf.drain(..) {
+            let (c, a) = (class(&m), acc(&m));
+            forest.insert(Some(i), Some(l), m, c, a, sim);
+        }
+    };
+    let Some(&r0) = cycle.first() else {
+        return Ok(None);
+    };
+    let path = forest.path(r0);
+    let Some(Some(a0)) = path.first().and_then(|&v| forest.label(v)).copied() else {
+        return Ok(None);
+    };
+    let prefix: Vec<(Node, Option<Step>)> = path
+        .iter()
+        .map(|&v| (forest.node(v).clone(), forest.label(v).copied()))
+        .collect();
+    let targets: Vec<Node> = cycle.iter().map(|&v| forest.node(v).clone()).collect();
+    succ.complete = true;
+    let mut out = Vec::new();
+    let closed = subsume::close(
+        prefix,
+        &targets,
+        |q: &Node, r: &Node| -> Result<Option<(Node, Step)>, ()> {
+            out.clear();
+            succ.push(q, &mut out);
+            Ok(out.drain(..).find(|(m, _)| sim(r, m)))
+        },
+        1 << 12,
+    );
+    let lasso = match closed {
+        Ok(l) => l,
+        Err(Unclosed::Stop(())) | Err(Unclosed::Failed) => return Ok(None),
+    };
+    let steps: Vec<Step> = lasso.labels.iter().skip(1).map(|l| l.flatten()).collect();
+    let (pre, cyc) = steps.split_at(lasso.loop_start);
+    let mut cyc = cyc.to_vec();
+    cyc.push(lasso.closing.flatten());
+    Ok(Some(word_of_steps(tba, a0, pre, &cyc, fixed)))
 }

@@ -300,6 +300,11 @@ pub struct Tba {
     pub acceptance: Vec<Id>,
     pub locations: Vec<Location>,
     pub cores: Vec<Core>,
+    /// Per clock, the LU bounds of the simulation (`Tba::simulated_by`): `(l, u1)` with `l`
+    /// the largest lower bound (`x ≥ l`) and `u1` one more than the largest upper bound
+    /// (`x ≤ u`, guards and invariants) that the clock's value can still meet, in ticks
+    /// (taken over the clocks a value can move to, `Edge::keep`).
+    pub lu: Vec<(u32, u32)>,
 }
 
 /// A run state: location and clock values in ticks (saturated; unused clocks are 0).
@@ -1195,8 +1200,10 @@ fn lower_mode(
         locations: Vec::new(),
         cores: Vec::new(),
         ir,
+        lu: Vec::new(),
     };
     build_semantic_or_syntactic(&mut tba, &acc_index, f, limits, force_syntactic, budget)?;
+    tba.lu = lu_bounds(&tba);
     Ok(tba)
 }
 
@@ -1420,6 +1427,58 @@ fn build_semantic_or_syntactic(
         })?,
     }
     Ok(())
+}
+
+/// The LU bounds of every clock (`Tba::lu`). A value moved from clock `d` to clock `c`
+/// (`Edge::keep`) is compared with `c`'s constants later, so the clocks linked by moves share
+/// their bounds (the largest of the group).
+///
+/// With these bounds `b` simulates `a` (same location) when for every clock `a(x) = b(x)`, or
+/// `b(x) < a(x)` and `b(x) ≥ l(x)`, or `b(x) > a(x)` and `a(x) ≥ u1(x)` (Behrmann, Bouyer,
+/// Larsen, Pelánek 2006, on integer valuations): each guard and invariant `a` meets, `b`
+/// meets, a common delay (saturated) and a common edge keep the relation, and the location
+/// fixes the acceptance.
+fn lu_bounds(tba: &Tba) -> Vec<(u32, u32)> {
+    let n = tba.clocks.len();
+    let mut group: Vec<usize> = (0..n).collect();
+    fn root(g: &mut [usize], mut x: usize) -> usize {
+        while g[x] != x {
+            g[x] = g[g[x]];
+            x = g[x];
+        }
+        x
+    }
+    let mut own = vec![(0u32, 0u32); n];
+    for core in &tba.cores {
+        for &(c, h) in &core.invariant {
+            if let Some(b) = own.get_mut(c as usize) {
+                b.1 = b.1.max(h.saturating_add(1));
+            }
+        }
+        for e in &core.edges {
+            for g in &e.guard {
+                if let Some(b) = own.get_mut(g.clock as usize) {
+                    b.0 = b.0.max(g.lo);
+                    if let Some(h) = g.hi {
+                        b.1 = b.1.max(h.saturating_add(1));
+                    }
+                }
+            }
+            for &(c, d) in &e.keep {
+                if (c as usize) < n && (d as usize) < n {
+                    let (rc, rd) = (root(&mut group, c as usize), root(&mut group, d as usize));
+                    group[rc] = rd;
+                }
+            }
+        }
+    }
+    let mut joint = vec![(0u32, 0u32); n];
+    for x in 0..n {
+        let r = root(&mut group, x);
+        joint[r].0 = joint[r].0.max(own[x].0);
+        joint[r].1 = joint[r].1.max(own[x].1);
+    }
+    (0..n).map(|x| joint[root(&mut group, x)]).collect()
 }
 
 /// An edge before the location graph is final: target by (core, acceptance).
@@ -2327,5 +2386,23 @@ impl TimedAutomaton for Tba {
 
     fn accepting(&self, s: &TbaState) -> u64 {
         self.locations.get(s.loc as usize).map_or(0, |l| l.acc)
+    }
+
+    fn sim_class(&self, s: &TbaState) -> Option<u32> {
+        Some(s.loc)
+    }
+
+    /// LU simulation (see `lu_bounds`): same location, every clock related by its bounds.
+    fn simulated_by(&self, a: &TbaState, b: &TbaState) -> bool {
+        a.loc == b.loc
+            && a.clocks.len() == b.clocks.len()
+            && a.clocks
+                .iter()
+                .zip(b.clocks.iter())
+                .enumerate()
+                .all(|(c, (&x, &y))| {
+                    let (l, u1) = self.lu.get(c).copied().unwrap_or((u32::MAX, u32::MAX));
+                    x == y || (y < x && y >= l) || (y > x && x >= u1)
+                })
     }
 }

@@ -18,7 +18,7 @@ const MAX_LAYER_BITS: usize = 6;
 /// Cycle-heuristic tables kept per agent (each is `nodes · 2^bits` words).
 const BACK_CACHE: usize = 64;
 /// States per prefetch batch.
-const CHUNK: usize = 512;
+pub(super) const CHUNK: usize = 512;
 
 /// `x << s`, 0 when the shift is 64 or more (agents without sets after 64 others).
 #[inline]
@@ -47,6 +47,7 @@ pub(crate) struct Budget {
     pub decomposed: u64,
     pub exact: u64,
     pub repairs: u64,
+    pub subsumption: u64,
     /// A local cap on `explored` (the decomposed search's share of the budget).
     pub cap: Option<u64>,
     /// Estimated bytes of the states created so far, and the limit.
@@ -198,6 +199,8 @@ pub(crate) struct Engine<'e, 'a, 'm> {
     pub budget: Budget,
     pub relaxed: Vec<Option<Relaxed>>,
     pub strategy: super::types::Strategy,
+    /// `SearchLimits::relaxed_first`.
+    pub relaxed_first: u64,
     /// The transitions the exact search found absent because the solver failed on them.
     pub solver_failed: std::collections::BTreeSet<TransitionKey>,
 }
@@ -215,7 +218,7 @@ pub(crate) enum CompResult {
 }
 
 #[derive(Clone, Copy)]
-enum Prune {
+pub(super) enum Prune {
     /// `to_goal ≤ limit` for every agent.
     Goal(u32),
     /// back-distance to the cycle's target `≤ limit` for every agent, from a node that has
@@ -236,11 +239,36 @@ pub(crate) struct Comp {
 }
 
 /// A move of one agent: direction, target cell index, successor TBA state.
-type Move = (Dir, u32, u32);
+pub(super) type Move = (Dir, u32, u32);
 
 impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
     fn cell(&self, idx: u32) -> Hex {
         self.grid.cells()[idx as usize]
+    }
+
+    /// [`Engine::build_relaxed`] within `cap` states (`None`: no cap); `Ok(None)` when the
+    /// product has more (nothing is kept of it, but its states were counted).
+    pub fn build_relaxed_capped(
+        &mut self,
+        g: usize,
+        cap: Option<u64>,
+    ) -> Result<Option<Result<(), NoPlanReason>>, Stop> {
+        let Some(cap) = cap else {
+            return self.build_relaxed(g).map(Some);
+        };
+        let (saved_cap, saved_bytes) = (self.budget.cap, self.budget.bytes);
+        let local = self.budget.explored.saturating_add(cap);
+        self.budget.cap = Some(saved_cap.map_or(local, |c| c.min(local)));
+        let r = self.build_relaxed(g);
+        self.budget.cap = saved_cap;
+        match r {
+            Ok(x) => Ok(Some(x)),
+            Err(Stop::Cap) if saved_cap.is_none_or(|c| self.budget.explored <= c) => {
+                self.budget.bytes = saved_bytes;
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     /// Builds the relaxed product of agent `g` (global index).
@@ -432,7 +460,7 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
 
     /// Prefetches the transitions a batch of states will ask for, then returns, per state, the
     /// enabled moves of each agent.
-    fn batch_moves(
+    pub(super) fn batch_moves(
         &mut self,
         comp: &Comp,
         states: &[Vec<u32>],
@@ -502,7 +530,7 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
 
     /// Calls `f` on every joint successor (agent 0 most significant, each agent's moves in
     /// order) as `[0, c0, t0, …]`. Stops early when `f` returns `true`.
-    fn each_successor(
+    pub(super) fn each_successor(
         per: &[Vec<Move>],
         buf: &mut Vec<u32>,
         mut f: impl FnMut(&[u32]) -> Result<bool, Stop>,
@@ -659,7 +687,7 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
     }
 
     /// Initial joint states: product of the agents' initial states, agent 0 most significant.
-    fn initial_joint_states(
+    pub(super) fn initial_joint_states(
         &mut self,
         comp: &Comp,
         agents: &[usize],
@@ -1085,7 +1113,7 @@ fn goal_distances(
     } else {
         (1u64 << sets) - 1
     };
-    let comp = tarjan(n, succ_off, succ);
+    let comp = crate::subsume::tarjan(n, succ_off, succ);
     let ncomp = comp.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
     let mut size = vec![0u32; ncomp];
     let mut acc = vec![0u64; ncomp];
@@ -1115,84 +1143,4 @@ fn goal_distances(
         }
     }
     to_goal
-}
-
-/// Strongly connected components (iterative Tarjan); component ids in completion order.
-fn tarjan(n: usize, off: &[u32], succ: &[u32]) -> Vec<u32> {
-    let mut index = vec![INF; n];
-    let mut low = vec![0u32; n];
-    let mut on = vec![false; n];
-    let mut comp = vec![INF; n];
-    let mut stack: Vec<u32> = Vec::new();
-    let mut call: Vec<(u32, u32)> = Vec::new();
-    let mut next = 0u32;
-    let mut ncomp = 0u32;
-    for root in 0..n as u32 {
-        if index[root as usize] != INF {
-            continue;
-        }
-        call.push((root, off[root as usize]));
-        index[root as usize] = next;
-        low[root as usize] = next;
-        next += 1;
-        stack.push(root);
-        on[root as usize] = true;
-        while let Some(&mut (v, ref mut ei)) = call.last_mut() {
-            let end = off[v as usize + 1];
-            if *ei < end {
-                let w = succ[*ei as usize];
-                *ei += 1;
-                if index[w as usize] == INF {
-                    index[w as usize] = next;
-                    low[w as usize] = next;
-                    next += 1;
-                    stack.push(w);
-                    on[w as usize] = true;
-                    call.push((w, off[w as usize]));
-                } else if on[w as usize] {
-                    low[v as usize] = low[v as usize].min(index[w as usize]);
-                }
-            } else {
-                call.pop();
-                if let Some(&(u, _)) = call.last() {
-                    low[u as usize] = low[u as usize].min(low[v as usize]);
-                }
-                if low[v as usize] == index[v as usize] {
-                    while let Some(w) = stack.pop() {
-                        on[w as usize] = false;
-                        comp[w as usize] = ncomp;
-                        if w == v {
-                            break;
-                        }
-                    }
-                    ncomp += 1;
-                }
-            }
-        }
-    }
-    comp
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn tarjan_finds_components() {
-        // 0 -> 1 -> 2 -> 0, 2 -> 3, 3 -> 4 -> 3, 5
-        let edges = [vec![1], vec![2], vec![0, 3], vec![4], vec![3], vec![]];
-        let mut off = vec![0u32];
-        let mut succ = Vec::new();
-        for e in &edges {
-            succ.extend(e.iter().map(|&x| x as u32));
-            off.push(succ.len() as u32);
-        }
-        let c = tarjan(6, &off, &succ);
-        assert_eq!(c[0], c[1]);
-        assert_eq!(c[1], c[2]);
-        assert_eq!(c[3], c[4]);
-        assert_ne!(c[0], c[3]);
-        assert_ne!(c[5], c[0]);
-        assert_ne!(c[5], c[3]);
-    }
 }

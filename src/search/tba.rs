@@ -45,6 +45,11 @@ pub trait AgentAutomaton {
     fn describe(&self, s: u32) -> String;
     /// Number of interned states.
     fn interned(&self) -> usize;
+    /// The state's simulation class ([`TimedAutomaton::sim_class`], the state itself by
+    /// default): states of different classes are never compared.
+    fn sim_class(&self, s: u32) -> u32;
+    /// Whether `b` simulates `a` ([`TimedAutomaton::simulated_by`]).
+    fn simulated_by(&self, a: u32, b: u32) -> bool;
 }
 
 /// [`AgentAutomaton`] over any [`TimedAutomaton`].
@@ -132,6 +137,21 @@ impl<A: TimedAutomaton> AgentAutomaton for Interned<'_, A> {
     }
     fn interned(&self) -> usize {
         self.states.len()
+    }
+    fn sim_class(&self, s: u32) -> u32 {
+        match self.states.get(s as usize) {
+            Some(st) => self.aut.sim_class(st).unwrap_or(s),
+            None => s,
+        }
+    }
+    fn simulated_by(&self, a: u32, b: u32) -> bool {
+        if a == b {
+            return true;
+        }
+        match (self.states.get(a as usize), self.states.get(b as usize)) {
+            (Some(x), Some(y)) => self.aut.sim_class(x).is_some() && self.aut.simulated_by(x, y),
+            _ => false,
+        }
     }
 }
 
