@@ -107,6 +107,7 @@ fn main() {
         max_seconds: 60.0,
         strategy: Strategy::Optimal,
         max_memory: 4 << 30,
+        relaxed_first: mitlc::search::RELAXED_FIRST,
     };
     let cases = vec![
         paper_like(10.0, true),

@@ -56,6 +56,7 @@ fn big() -> SearchLimits {
         max_seconds: 600.0,
         strategy: Strategy::default(),
         max_memory: 4 << 30,
+        relaxed_first: mitlc::search::RELAXED_FIRST,
     }
 }
 
@@ -105,6 +106,7 @@ fn hitting_the_state_limit_is_a_limit_not_infeasibility() {
             max_seconds: 600.0,
             strategy: Strategy::default(),
             max_memory: 4 << 30,
+            relaxed_first: mitlc::search::RELAXED_FIRST,
         },
     );
     match &o {
@@ -127,6 +129,7 @@ fn hitting_the_state_limit_is_a_limit_not_infeasibility() {
             max_seconds: 0.0,
             strategy: Strategy::default(),
             max_memory: 4 << 30,
+            relaxed_first: mitlc::search::RELAXED_FIRST,
         },
     );
     assert!(matches!(

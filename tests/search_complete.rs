@@ -391,6 +391,11 @@ fn check(inst: &Instance) -> String {
 }
 
 /// The search against the brute force over the abstraction `oracle` decides.
+thread_local! {
+    /// Components planned by the subsumption search in this test's thread.
+    static SUBSUMED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 fn check_with(inst: &Instance, oracle: &dyn TransitionOracle) -> String {
     let model = &inst.model;
     let grid = &model.grid;
@@ -410,6 +415,7 @@ fn check_with(inst: &Instance, oracle: &dyn TransitionOracle) -> String {
         max_seconds: 600.0,
         strategy: Strategy::Optimal,
         max_memory: 4 << 30,
+        relaxed_first: mitlc::search::RELAXED_FIRST,
     };
     let mut expect: BTreeMap<Vec<usize>, Option<Lasso>> = BTreeMap::new();
     for c in comps(model) {
@@ -447,6 +453,32 @@ fn check_with(inst: &Instance, oracle: &dyn TransitionOracle) -> String {
             inst.name
         ),
         SearchOutcome::LimitReached { .. } => panic!("{}: default: limit reached", inst.name),
+    }
+    // Fine time forced (`relaxed_first: 0`): every component searched by subsumption first,
+    // the exact searches only when it finds no lasso. A plan exactly when the brute force has
+    // one, and every plan the subsumption search returns re-checks.
+    let mut abs = Abstraction::new(oracle, grid);
+    let fine = SearchLimits {
+        relaxed_first: 0,
+        ..default
+    };
+    match search(model, &refs, &mut abs, &fine).expect("search input is valid") {
+        SearchOutcome::Plan(plan) => {
+            assert!(
+                all_found,
+                "{}: subsumption: a plan, brute force none",
+                inst.name
+            );
+            recheck(&plan, model, &enabled, &holds)
+                .unwrap_or_else(|e| panic!("{}: subsumption plan: recheck failed: {e}", inst.name));
+            SUBSUMED.with(|c| c.set(c.get() + plan.stats.subsumption));
+        }
+        SearchOutcome::NoPlan { reason, .. } => assert!(
+            !all_found,
+            "{}: subsumption first: no plan ({reason:?}), brute force has one",
+            inst.name
+        ),
+        SearchOutcome::LimitReached { .. } => panic!("{}: subsumption: limit reached", inst.name),
     }
     // `Strategy::Optimal`: the preferred lasso, the very same runs as the brute force.
     let mut abs = Abstraction::new(oracle, grid);
@@ -646,6 +678,8 @@ fn handmade_instances_match_brute_force() {
     assert!(joined.contains("coupled-too-far: no plan"), "{joined}");
     assert!(joined.contains("coupled-F: plan"), "{joined}");
     assert!(joined.contains("off-centre: plan [(1, 2)]"), "{joined}");
+    // the subsumption search planned some of them itself
+    assert!(SUBSUMED.with(|c| c.get()) > 0);
 }
 
 /// A small deterministic generator (no external randomness: same cases on every run).
@@ -739,6 +773,8 @@ fn random_instances_match_brute_force() {
         plans >= 5 && none >= 3 && coupled_plans >= 3,
         "plans {plans} ({coupled_plans} coupled), none {none}"
     );
+    let subsumed = SUBSUMED.with(|c| c.get());
+    assert!(subsumed >= 5, "subsumption planned {subsumed} components");
 }
 
 /// The same comparison over the abstraction the ROCP decides, for two agents coupled by linear

@@ -83,6 +83,7 @@ fn every_plan_is_rechecked_independently_of_the_search() {
         "specs/paper_example.mitlsys",
         "specs/surveillance.mitlsys",
         "specs/ball_delivery.mitlsys",
+        "specs/request_response_fine.mitlsys",
     ] {
         let m = model(spec);
         let res = synth::synth(&m, &Default::default(), &mitlc::progress::Silent);
@@ -113,6 +114,37 @@ fn every_plan_is_rechecked_independently_of_the_search() {
             assert_eq!(w.loop_start, run.loop_start);
         }
     }
+}
+
+/// Fine time (docs/search.md): at `step = 0.5` the agent's relaxed product is over
+/// `RELAXED_FIRST` states, so the subsumption search plans it, the plan is validated, and the
+/// output does not depend on the thread count; under `--optimal` subsumption is not used.
+#[test]
+fn a_fine_time_spec_is_planned_by_subsumption() {
+    let spec = "specs/request_response_fine.mitlsys";
+    let one = mitlc(&["synth", spec, "--format", "json"], Some("1"));
+    let two = mitlc(&["synth", spec, "--format", "json"], Some("2"));
+    assert_eq!(one.status.code(), Some(0));
+    assert!(
+        one.stdout == two.stdout,
+        "JSON plans differ between 1 and 2 threads"
+    );
+    let env: serde_json::Value = serde_json::from_slice(&one.stdout).expect("json");
+    let v = &env["result"];
+    assert_eq!(v["validation"]["passed"], serde_json::Value::Bool(true));
+    assert_eq!(v["search"]["subsumption"], 1);
+    assert_eq!(v["search"]["exact"], 0);
+    let m = model(spec);
+    let opts = synth::SynthOptions {
+        optimal: true,
+        max_states: Some(50_000),
+        ..Default::default()
+    };
+    let res = synth::synth(&m, &opts, &mitlc::progress::Silent);
+    assert!(
+        !matches!(res.outcome, SynthOutcome::Validated { .. }),
+        "--optimal within 50,000 states: the exact search alone cannot plan it"
+    );
 }
 
 #[test]

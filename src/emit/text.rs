@@ -155,11 +155,15 @@ fn write_stats(out: &mut String, plan: &Plan) {
         "search: {} product states ({} joint, {} relaxed), prefix iterations: {}, cycle searches: {}",
         s.explored, s.joint_states, s.relaxed_states, s.iterations, s.cycle_tests
     );
-    let _ = writeln!(
+    let _ = write!(
         out,
         "components: {} planned by decomposition ({} conflicts repaired), {} by the exact search",
         s.decomposed, s.repairs, s.exact
     );
+    if s.subsumption > 0 {
+        let _ = write!(out, ", {} by the subsumption search", s.subsumption);
+    }
+    let _ = writeln!(out);
     let _ = writeln!(
         out,
         "abstraction: {} transitions decided ({} enabled, {} blocked, {} solver failures), {} cache hits, {} blocked by validation",

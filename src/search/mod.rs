@@ -15,6 +15,7 @@
 mod decomposed;
 mod diagnose;
 mod engine;
+mod fine;
 pub use crate::fx;
 mod graph;
 mod recheck;
@@ -23,6 +24,7 @@ pub mod testing;
 mod types;
 
 pub use diagnose::exhausted_note;
+pub use fine::RELAXED_FIRST;
 pub use graph::{cell_labels, cell_letters, components, initial_differs, steps_to};
 pub use recheck::{plan_word, recheck, transition_key};
 pub use tba::{erase_all, AgentAutomaton, Interned, TrueAutomaton};
@@ -111,6 +113,8 @@ pub fn search_hinted<'m>(
 pub struct SearchCache<'m> {
     auts: Vec<Box<dyn AgentAutomaton + 'm>>,
     relaxed: Vec<Option<engine::Relaxed>>,
+    /// The agents whose relaxed product was found over `RELAXED_FIRST` states (not built).
+    large: Vec<bool>,
 }
 
 impl<'m> SearchCache<'m> {
@@ -119,6 +123,7 @@ impl<'m> SearchCache<'m> {
         SearchCache {
             auts: automata,
             relaxed: (0..n).map(|_| None).collect(),
+            large: vec![false; n],
         }
     }
 }
@@ -210,6 +215,7 @@ pub fn search_cached<'m>(
             decomposed: 0,
             exact: 0,
             repairs: 0,
+            subsumption: 0,
             cap: None,
             bytes: 0,
             max_bytes: limits.max_memory,
@@ -217,9 +223,10 @@ pub fn search_cached<'m>(
         },
         relaxed: std::mem::take(&mut cache.relaxed),
         strategy: limits.strategy,
+        relaxed_first: limits.relaxed_first,
         solver_failed: Default::default(),
     };
-    let result = run(&mut eng, &comps, hint);
+    let result = run(&mut eng, &comps, hint, &mut cache.large);
     let explored = eng.budget.explored;
     cache.auts = eng.auts;
     cache.relaxed = eng.relaxed;
@@ -233,44 +240,94 @@ pub fn search_cached<'m>(
     }
 }
 
+/// The lasso of one component: the subsumption search first when one of its agents has a
+/// `large` relaxed product (then, if it finds none, the relaxed products are built after all);
+/// for coupled agents decomposition, then the exact joint search when it gives up; for one
+/// agent the exact search. `Err`: the relaxed product of an agent proves there is no plan.
+fn plan_component(
+    eng: &mut Engine<'_, '_, '_>,
+    comp: &[usize],
+    large: &[bool],
+    hint: Option<&PlanHint>,
+) -> Result<Result<CompResult, NoPlanReason>, Stop> {
+    let large_now = |g: usize| large.get(g).copied().unwrap_or(false) && eng.relaxed[g].is_none();
+    if comp.iter().any(|&g| large_now(g)) {
+        if let Some(lasso) = eng.subsumption(comp)? {
+            eng.budget.subsumption += 1;
+            return Ok(Ok(CompResult::Found(lasso)));
+        }
+        for &g in comp {
+            if eng.relaxed[g].is_none() {
+                if let Err(reason) = eng.build_relaxed(g)? {
+                    return Ok(Err(reason));
+                }
+            }
+        }
+    }
+    // One agent alone: the exact search is linear in its product and gives the preferred
+    // run. Coupled agents: decomposition first, the exact joint search when it gives up.
+    let decomposed = if eng.strategy == Strategy::Decomposed && comp.len() > 1 {
+        let start = hint.and_then(|h| h.comps.iter().find(|c| c.agents == *comp));
+        eng.decomposed(comp, start)?
+    } else {
+        None
+    };
+    Ok(Ok(match decomposed {
+        Some(lasso) => {
+            eng.budget.decomposed += 1;
+            CompResult::Found(lasso)
+        }
+        None => {
+            eng.budget.exact += 1;
+            eng.component(comp)?
+        }
+    }))
+}
+
 fn run(
     eng: &mut Engine<'_, '_, '_>,
     comps: &[Vec<usize>],
     hint: Option<&PlanHint>,
+    large: &mut [bool],
 ) -> Result<SearchOutcome, Stop> {
     let model = eng.model;
     let n = model.agents.len();
-    // Cheapest test first: each agent alone on the geometry.
+    // Cheapest test first: each agent alone on the geometry. In the default strategy an
+    // agent whose relaxed product is too large for that (fine time) is left to the
+    // subsumption search of its component first.
+    let cap = (eng.strategy == Strategy::Decomposed).then_some(eng.relaxed_first);
     let mut agents: Vec<usize> = comps.iter().flatten().copied().collect();
     agents.sort_unstable();
     for g in agents {
-        if let Err(reason) = eng.build_relaxed(g)? {
-            return Ok(SearchOutcome::NoPlan {
-                explored: eng.budget.explored,
-                reason,
-            });
+        if large.get(g).copied().unwrap_or(false) && eng.relaxed[g].is_none() && cap.is_some() {
+            continue;
+        }
+        match eng.build_relaxed_capped(g, cap)? {
+            Some(Ok(())) => {}
+            Some(Err(reason)) => {
+                return Ok(SearchOutcome::NoPlan {
+                    explored: eng.budget.explored,
+                    reason,
+                })
+            }
+            None => {
+                if let Some(l) = large.get_mut(g) {
+                    *l = true;
+                }
+            }
         }
     }
     let mut runs: Vec<Option<AgentRun>> = (0..n).map(|_| None).collect();
     let mut shapes = Vec::new();
     let mut hints = Vec::new();
     for comp in comps {
-        // One agent alone: the exact search is linear in its product and gives the preferred
-        // run. Coupled agents: decomposition first, the exact joint search when it gives up.
-        let decomposed = if eng.strategy == Strategy::Decomposed && comp.len() > 1 {
-            let start = hint.and_then(|h| h.comps.iter().find(|c| c.agents == *comp));
-            eng.decomposed(comp, start)?
-        } else {
-            None
-        };
-        let found = match decomposed {
-            Some(lasso) => {
-                eng.budget.decomposed += 1;
-                CompResult::Found(lasso)
-            }
-            None => {
-                eng.budget.exact += 1;
-                eng.component(comp)?
+        let found = match plan_component(eng, comp, large, hint)? {
+            Ok(found) => found,
+            Err(reason) => {
+                return Ok(SearchOutcome::NoPlan {
+                    explored: eng.budget.explored,
+                    reason,
+                })
             }
         };
         match found {
@@ -324,6 +381,7 @@ fn run(
         decomposed: eng.budget.decomposed,
         exact: eng.budget.exact,
         repairs: eng.budget.repairs,
+        subsumption: eng.budget.subsumption,
         tba_states: eng.auts.iter().map(|a| a.interned()).collect(),
         abstraction: eng.abs.stats(),
     };

@@ -35,6 +35,10 @@ pub struct SearchLimits {
     /// Bytes the search's states and the transitions it asks for may take, estimated as they
     /// are created (`limits { max_memory }`).
     pub max_memory: u64,
+    /// In the default strategy, the states of an agent's relaxed product built before its
+    /// component is searched by subsumption first (`search::RELAXED_FIRST`; docs/search.md
+    /// § Fine time).
+    pub relaxed_first: u64,
 }
 
 impl SearchLimits {
@@ -44,6 +48,7 @@ impl SearchLimits {
             max_seconds: model.limits.max_seconds.value,
             strategy: Strategy::default(),
             max_memory: model.limits.max_memory.value,
+            relaxed_first: super::fine::RELAXED_FIRST,
         }
     }
 }
@@ -80,6 +85,10 @@ pub enum NoPlanReason {
     },
 }
 
+fn is_zero(x: &u64) -> bool {
+    *x == 0
+}
+
 /// Counters of a search.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct SearchStats {
@@ -100,6 +109,10 @@ pub struct SearchStats {
     pub exact: u64,
     /// Conflicts the decomposition repaired by re-planning some agents.
     pub repairs: u64,
+    /// Components planned by the subsumption search (fine time: an agent's relaxed product
+    /// over `search::RELAXED_FIRST` states; docs/search.md). Left out of JSON when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub subsumption: u64,
     /// Interned TBA states per agent.
     pub tba_states: Vec<usize>,
     /// The abstraction's counters after the search.

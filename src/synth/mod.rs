@@ -367,8 +367,7 @@ impl<'m> Rounds<'_, 'm> {
         let round_limits = SearchLimits {
             max_states: limits.max_states.saturating_sub(stats.product_states),
             max_seconds: limits.max_seconds - self.t_start.elapsed().as_secs_f64(),
-            strategy: limits.strategy,
-            max_memory: limits.max_memory,
+            ..*limits
         };
         let t0 = Instant::now();
         let found = if round_limits.max_seconds <= 0.0 {
@@ -835,8 +834,7 @@ pub fn feasible_observed(
         let round = SearchLimits {
             max_states: limits.max_states.saturating_sub(stats.product_states),
             max_seconds: limits.max_seconds - t_start.elapsed().as_secs_f64(),
-            strategy: limits.strategy,
-            max_memory: limits.max_memory,
+            ..*limits
         };
         let found = if round.max_seconds <= 0.0 {
             Ok(SearchOutcome::LimitReached {
