@@ -95,7 +95,7 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
     }
 
     /// The next state to expand, in insertion (breadth-first) order; dead ones are passed over.
-    pub fn next(&mut self) -> Option<u32> {
+    pub fn next_to_expand(&mut self) -> Option<u32> {
         while self.cursor < self.nodes.len() {
             let i = self.cursor;
             self.cursor += 1;
@@ -210,8 +210,8 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
         let mut mask = vec![0u64; ncomp];
         let mut size = vec![0u32; ncomp];
         let mut least = vec![NONE; ncomp];
-        for v in 0..n {
-            let c = comp[v] as usize;
+        for (v, &cv) in comp.iter().enumerate() {
+            let c = cv as usize;
             mask[c] |= self.acc[v];
             size[c] += 1;
             least[c] = least[c].min(v as u32);
@@ -448,7 +448,7 @@ mod tests {
         let acc = |x: u32| u64::from(x >= 3);
         let mut f: Forest<u32, u8> = Forest::new();
         assert_eq!(f.insert(None, None, 0, 0, acc(0), sim), Insert::New(0));
-        while let Some(i) = f.next() {
+        while let Some(i) = f.next_to_expand() {
             let x = *f.node(i);
             for (k, y) in succ(x).into_iter().enumerate() {
                 f.insert(Some(i), Some(k as u8), y, 0, acc(y), sim);
@@ -506,9 +506,9 @@ mod tests {
         assert_eq!(f.insert(None, None, 1, 8, 0, sim), Insert::New(1));
         // 3 simulates the unexpanded 2: 2 is never expanded
         assert_eq!(f.insert(None, None, 3, 7, 0, sim), Insert::New(2));
-        assert_eq!(f.next(), Some(1));
-        assert_eq!(f.next(), Some(2));
-        assert_eq!(f.next(), None);
+        assert_eq!(f.next_to_expand(), Some(1));
+        assert_eq!(f.next_to_expand(), Some(2));
+        assert_eq!(f.next_to_expand(), None);
     }
 
     /// Edges up the simulation are never made: the step 2 → 1, with 1 covered by 2, is no

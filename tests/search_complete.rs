@@ -390,12 +390,50 @@ fn check(inst: &Instance) -> String {
     check_with(inst, oracle)
 }
 
-/// The search against the brute force over the abstraction `oracle` decides.
+/// Fine time forced (`relaxed_first: 0`): every component searched by subsumption first, the
+/// exact searches only when it finds no lasso. A plan exactly when the brute force has one,
+/// and every plan re-checks.
+fn check_subsumption_first(
+    inst: &Instance,
+    oracle: &dyn TransitionOracle,
+    refs: &[Option<&TestTask>],
+    default: &SearchLimits,
+    all_found: bool,
+    enabled: &dyn Fn(&TransitionKey) -> bool,
+    holds: &dyn Fn(usize, &mitlc::mitl::word::LassoWord) -> bool,
+) {
+    let model = &inst.model;
+    let mut abs = Abstraction::new(oracle, &model.grid);
+    let fine = SearchLimits {
+        relaxed_first: 0,
+        ..*default
+    };
+    match search(model, refs, &mut abs, &fine).expect("search input is valid") {
+        SearchOutcome::Plan(plan) => {
+            assert!(
+                all_found,
+                "{}: subsumption: a plan, brute force none",
+                inst.name
+            );
+            recheck(&plan, model, enabled, holds)
+                .unwrap_or_else(|e| panic!("{}: subsumption plan: recheck failed: {e}", inst.name));
+            SUBSUMED.with(|c| c.set(c.get() + plan.stats.subsumption));
+        }
+        SearchOutcome::NoPlan { reason, .. } => assert!(
+            !all_found,
+            "{}: subsumption first: no plan ({reason:?}), brute force has one",
+            inst.name
+        ),
+        SearchOutcome::LimitReached { .. } => panic!("{}: subsumption: limit reached", inst.name),
+    }
+}
+
 thread_local! {
     /// Components planned by the subsumption search in this test's thread.
     static SUBSUMED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
+/// The search against the brute force over the abstraction `oracle` decides.
 fn check_with(inst: &Instance, oracle: &dyn TransitionOracle) -> String {
     let model = &inst.model;
     let grid = &model.grid;
@@ -454,32 +492,7 @@ fn check_with(inst: &Instance, oracle: &dyn TransitionOracle) -> String {
         ),
         SearchOutcome::LimitReached { .. } => panic!("{}: default: limit reached", inst.name),
     }
-    // Fine time forced (`relaxed_first: 0`): every component searched by subsumption first,
-    // the exact searches only when it finds no lasso. A plan exactly when the brute force has
-    // one, and every plan the subsumption search returns re-checks.
-    let mut abs = Abstraction::new(oracle, grid);
-    let fine = SearchLimits {
-        relaxed_first: 0,
-        ..default
-    };
-    match search(model, &refs, &mut abs, &fine).expect("search input is valid") {
-        SearchOutcome::Plan(plan) => {
-            assert!(
-                all_found,
-                "{}: subsumption: a plan, brute force none",
-                inst.name
-            );
-            recheck(&plan, model, &enabled, &holds)
-                .unwrap_or_else(|e| panic!("{}: subsumption plan: recheck failed: {e}", inst.name));
-            SUBSUMED.with(|c| c.set(c.get() + plan.stats.subsumption));
-        }
-        SearchOutcome::NoPlan { reason, .. } => assert!(
-            !all_found,
-            "{}: subsumption first: no plan ({reason:?}), brute force has one",
-            inst.name
-        ),
-        SearchOutcome::LimitReached { .. } => panic!("{}: subsumption: limit reached", inst.name),
-    }
+    check_subsumption_first(inst, oracle, &refs, &default, all_found, &enabled, &holds);
     // `Strategy::Optimal`: the preferred lasso, the very same runs as the brute force.
     let mut abs = Abstraction::new(oracle, grid);
     let out = search(model, &refs, &mut abs, &limits).expect("search input is valid");

@@ -758,7 +758,7 @@ fn subsumed_witness(
     let mut look = 1usize << 10;
     let mut buf = Vec::new();
     let cycle = loop {
-        let next = forest.next();
+        let next = forest.next_to_expand();
         if next.is_none() || forest.len() >= look {
             look = forest.len().saturating_mul(2);
             if let Some(c) = forest.accepting_cycle(full) {

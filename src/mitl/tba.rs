@@ -1473,10 +1473,10 @@ fn lu_bounds(tba: &Tba) -> Vec<(u32, u32)> {
         }
     }
     let mut joint = vec![(0u32, 0u32); n];
-    for x in 0..n {
+    for (x, &(l, u1)) in own.iter().enumerate() {
         let r = root(&mut group, x);
-        joint[r].0 = joint[r].0.max(own[x].0);
-        joint[r].1 = joint[r].1.max(own[x].1);
+        joint[r].0 = joint[r].0.max(l);
+        joint[r].1 = joint[r].1.max(u1);
     }
     (0..n).map(|x| joint[root(&mut group, x)]).collect()
 }

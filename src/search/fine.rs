@@ -97,7 +97,7 @@ impl Engine<'_, '_, '_> {
         loop {
             let mut ids = Vec::with_capacity(CHUNK);
             while ids.len() < CHUNK {
-                match forest.next() {
+                match forest.next_to_expand() {
                     Some(i) => ids.push(i),
                     None => break,
                 }

@@ -202,6 +202,8 @@ fn ser_q<S: serde::Serializer>(q: &Q, s: S) -> Result<S::Ok, S::Error> {
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "outcome", rename_all = "snake_case")]
+// A plan is returned once per search; boxing it would only add an indirection.
+#[allow(clippy::large_enum_variant)]
 pub enum SearchOutcome {
     Plan(Plan),
     NoPlan { explored: u64, reason: NoPlanReason },
