@@ -57,7 +57,14 @@ pub struct Forest<N, L> {
     /// The next state to expand (every state below it is expanded or dead).
     cursor: usize,
     edges: usize,
+    /// The size at which [`Forest::look_due`] next says yes.
+    look: usize,
 }
+
+/// The first look for a cycle comes at this many stored states, each later one at a quarter
+/// more: the searches for cycles (linear in the states and edges) cost at most about five
+/// times what the last one does.
+const FIRST_LOOK: usize = 1 << 10;
 
 const NONE: u32 = u32::MAX;
 
@@ -74,6 +81,7 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
             dead: Vec::new(),
             cursor: 0,
             edges: 0,
+            look: FIRST_LOOK,
         }
     }
 
@@ -83,6 +91,18 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
 
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
+    }
+
+    /// Whether it is time to look for an accepting cycle ([`Forest::accepting_cycle`]):
+    /// always once nothing is left to expand (`exhausted`), else at [`FIRST_LOOK`] stored
+    /// states and then each time the states have grown by a quarter.
+    pub fn look_due(&mut self, exhausted: bool) -> bool {
+        let n = self.nodes.len();
+        if exhausted || n >= self.look {
+            self.look = n + n / 4 + 1;
+            return true;
+        }
+        false
     }
 
     /// Edges down the simulation recorded so far.
@@ -193,19 +213,32 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
         self.labels[id as usize].as_ref()
     }
 
+    /// The real lasso of `cycle` ([`Forest::accepting_cycle`]): the tree path to its first
+    /// state, with the labels into them, then [`close`].
+    pub fn close<E>(
+        &self,
+        cycle: &[u32],
+        step: impl FnMut(&N, &N) -> Result<Option<(N, L)>, E>,
+        max_rounds: usize,
+    ) -> Result<Lasso<N, L>, Unclosed<E>> {
+        let Some(&r0) = cycle.first() else {
+            return Err(Unclosed::Failed);
+        };
+        let prefix = self
+            .path(r0)
+            .iter()
+            .map(|&v| (self.node(v).clone(), self.label(v).cloned()))
+            .collect();
+        let targets: Vec<N> = cycle.iter().map(|&v| self.node(v).clone()).collect();
+        replay(prefix, &targets, step, max_rounds)
+    }
+
     /// A cycle of edges down the simulation that meets every set of `full`: `r_0, …, r_k`
     /// with `r_k = r_0` and `k ≥ 1`, from the strongly connected component with the
     /// smallest state, through the sets in order; `None` if there is none yet.
     pub fn accepting_cycle(&self, full: u64) -> Option<Vec<u32>> {
         let n = self.nodes.len();
-        let mut off = Vec::with_capacity(n + 1);
-        off.push(0u32);
-        let mut succ = Vec::with_capacity(self.edges);
-        for out in &self.down {
-            succ.extend_from_slice(out);
-            off.push(succ.len() as u32);
-        }
-        let comp = tarjan(n, &off, &succ);
+        let comp = tarjan_by(n, |v, i| self.down[v].get(i).copied());
         let ncomp = comp.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
         let mut mask = vec![0u64; ncomp];
         let mut size = vec![0u32; ncomp];
@@ -313,7 +346,7 @@ pub enum Unclosed<E> {
 /// (real states with the labels into them) ends at a state that simulates `r_0`; the cycle is
 /// replayed from it, `step(q, r)` giving a successor of `q` that simulates `r` (and its label),
 /// round after round until a round starts where an earlier one did.
-pub fn close<N: Clone + Eq + Hash, L: Clone, E>(
+fn replay<N: Clone + Eq + Hash, L: Clone, E>(
     prefix: Vec<(N, Option<L>)>,
     cycle: &[N],
     mut step: impl FnMut(&N, &N) -> Result<Option<(N, L)>, E>,
@@ -359,30 +392,30 @@ pub fn close<N: Clone + Eq + Hash, L: Clone, E>(
     Err(Unclosed::Failed)
 }
 
-/// Strongly connected components (iterative Tarjan); component ids in completion order.
-pub fn tarjan(n: usize, off: &[u32], succ: &[u32]) -> Vec<u32> {
+/// Strongly connected components (iterative Tarjan) of the graph with `n` nodes whose node
+/// `v` has the successors `succ(v, 0), succ(v, 1), …` (`None` past the last); component ids in
+/// completion order, roots taken in increasing order and edges in their order.
+pub fn tarjan_by(n: usize, succ: impl Fn(usize, usize) -> Option<u32>) -> Vec<u32> {
     let mut index = vec![NONE; n];
     let mut low = vec![0u32; n];
     let mut on = vec![false; n];
     let mut comp = vec![NONE; n];
     let mut stack: Vec<u32> = Vec::new();
-    let mut call: Vec<(u32, u32)> = Vec::new();
+    let mut call: Vec<(u32, usize)> = Vec::new();
     let mut next = 0u32;
     let mut ncomp = 0u32;
     for root in 0..n as u32 {
         if index[root as usize] != NONE {
             continue;
         }
-        call.push((root, off[root as usize]));
+        call.push((root, 0));
         index[root as usize] = next;
         low[root as usize] = next;
         next += 1;
         stack.push(root);
         on[root as usize] = true;
         while let Some(&mut (v, ref mut ei)) = call.last_mut() {
-            let end = off[v as usize + 1];
-            if *ei < end {
-                let w = succ[*ei as usize];
+            if let Some(w) = succ(v as usize, *ei) {
                 *ei += 1;
                 if index[w as usize] == NONE {
                     index[w as usize] = next;
@@ -390,7 +423,7 @@ pub fn tarjan(n: usize, off: &[u32], succ: &[u32]) -> Vec<u32> {
                     next += 1;
                     stack.push(w);
                     on[w as usize] = true;
-                    call.push((w, off[w as usize]));
+                    call.push((w, 0));
                 } else if on[w as usize] {
                     low[v as usize] = low[v as usize].min(index[w as usize]);
                 }
@@ -413,6 +446,15 @@ pub fn tarjan(n: usize, off: &[u32], succ: &[u32]) -> Vec<u32> {
         }
     }
     comp
+}
+
+/// [`tarjan_by`] over successor lists in compressed form: node `v`'s successors are
+/// `succ[off[v]..off[v + 1]]`.
+pub fn tarjan(n: usize, off: &[u32], succ: &[u32]) -> Vec<u32> {
+    tarjan_by(n, |v, i| {
+        let k = off[v] as usize + i;
+        (k < off[v + 1] as usize).then(|| succ[k])
+    })
 }
 
 #[cfg(test)]
@@ -454,33 +496,22 @@ mod tests {
                 f.insert(Some(i), Some(k as u8), y, 0, acc(y), sim);
             }
         }
-        let cycle: Vec<u32> = f
-            .accepting_cycle(1)
-            .expect("a cycle")
-            .into_iter()
-            .map(|v| *f.node(v))
-            .collect();
+        let cycle = f.accepting_cycle(1).expect("a cycle");
         assert_eq!(cycle.first(), cycle.last());
-        let start = cycle[0];
-        let mut prefix = vec![(0u32, None)];
-        let mut x = 0;
-        while x != start {
-            x += 1;
-            prefix.push((x, Some(0u8)));
-        }
-        let lasso = close(
-            prefix,
-            &cycle,
-            |q: &u32, p: &u32| -> Result<Option<(u32, u8)>, ()> {
-                Ok(succ(*q)
-                    .into_iter()
-                    .enumerate()
-                    .find(|(_, y)| sim(p, y))
-                    .map(|(k, y)| (y, k as u8)))
-            },
-            100,
-        )
-        .expect("closed");
+        let lasso = f
+            .close(
+                &cycle,
+                |q: &u32, p: &u32| -> Result<Option<(u32, u8)>, ()> {
+                    Ok(succ(*q)
+                        .into_iter()
+                        .enumerate()
+                        .find(|(_, y)| sim(p, y))
+                        .map(|(k, y)| (y, k as u8)))
+                },
+                100,
+            )
+            .expect("closed");
+        assert_eq!(lasso.states[0], 0);
         // made of real steps, and its cycle meets the acceptance set
         let n = lasso.states.len();
         for w in 0..n {

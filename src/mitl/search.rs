@@ -139,61 +139,12 @@ impl<N: Clone + Eq + Hash + Send + 'static, L: Clone + Send + 'static> Graph<N, 
         (id, true)
     }
 
-    /// Strongly connected components (iterative Tarjan); `comp[v]` is v's component.
+    /// Strongly connected components (`subsume::tarjan_by`); `comp[v]` is v's component,
+    /// and their number.
     fn sccs(&self) -> (Vec<u32>, u32) {
-        let n = self.nodes.len();
-        let mut index = vec![u32::MAX; n];
-        let mut low = vec![0u32; n];
-        let mut on = vec![false; n];
-        let mut comp = vec![u32::MAX; n];
-        let mut stack: Vec<u32> = Vec::new();
-        let mut call: Vec<(u32, usize)> = Vec::new();
-        let mut counter = 0u32;
-        let mut ncomp = 0u32;
-        for s in 0..n as u32 {
-            if index[s as usize] != u32::MAX {
-                continue;
-            }
-            index[s as usize] = counter;
-            low[s as usize] = counter;
-            counter += 1;
-            stack.push(s);
-            on[s as usize] = true;
-            call.push((s, 0));
-            while let Some(&mut (v, ref mut i)) = call.last_mut() {
-                let vs = v as usize;
-                if *i < self.adj[vs].len() {
-                    let w = self.adj[vs][*i].0;
-                    *i += 1;
-                    let ws = w as usize;
-                    if index[ws] == u32::MAX {
-                        index[ws] = counter;
-                        low[ws] = counter;
-                        counter += 1;
-                        stack.push(w);
-                        on[ws] = true;
-                        call.push((w, 0));
-                    } else if on[ws] {
-                        low[vs] = low[vs].min(index[ws]);
-                    }
-                } else {
-                    call.pop();
-                    if let Some(&(u, _)) = call.last() {
-                        low[u as usize] = low[u as usize].min(low[vs]);
-                    }
-                    if low[vs] == index[vs] {
-                        while let Some(w) = stack.pop() {
-                            on[w as usize] = false;
-                            comp[w as usize] = ncomp;
-                            if w == v {
-                                break;
-                            }
-                        }
-                        ncomp += 1;
-                    }
-                }
-            }
-        }
+        let comp =
+            crate::subsume::tarjan_by(self.nodes.len(), |v, i| self.adj[v].get(i).map(|&(w, _)| w));
+        let ncomp = comp.iter().map(|&c| c + 1).max().unwrap_or(0);
         (comp, ncomp)
     }
 
@@ -423,14 +374,14 @@ pub fn witness_with_step(
 /// A node of the emptiness graph: an automaton state, either right after reading a position
 /// (`waiting == false`) or after some positive delay, before reading the next position.
 #[derive(Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub(super) struct Node {
-    pub(super) state: TbaState,
-    pub(super) waiting: bool,
+struct Node {
+    state: TbaState,
+    waiting: bool,
 }
 
 /// A step of the emptiness graph: `None` lets one tick elapse; `Some(a)` reads the letter `a`
 /// (after the fixed step, when there is one).
-pub(super) type Step = Option<Letter>;
+type Step = Option<Letter>;
 
 /// `s` after one more tick (clocks saturated); `None` when the invariant of its location
 /// forbids it, or (`only_if_changed`) when every active clock is already saturated.
@@ -476,12 +427,7 @@ fn witness_impl(
         return Ok(Some(word));
     }
     let init = initial_nodes(tba);
-    let mut succ = Successors {
-        tba,
-        fixed,
-        letter_cache: HashMap::new(),
-        complete: false,
-    };
+    let mut succ = Successors::new(tba, fixed);
     let g = Graph::explore(
         init,
         |n: &Node, out: &mut Vec<(Node, Step)>| succ.push(n, out),
@@ -496,7 +442,7 @@ fn witness_impl(
 }
 
 /// The nodes after the first position: the initial state reading each letter of its edges.
-pub(super) fn initial_nodes(tba: &Tba) -> Vec<(Node, Step)> {
+fn initial_nodes(tba: &Tba) -> Vec<(Node, Step)> {
     let zero = TbaState {
         loc: 0,
         clocks: vec![0; tba.clocks.len()].into_boxed_slice(),
@@ -526,18 +472,27 @@ pub(super) fn initial_nodes(tba: &Tba) -> Vec<(Node, Step)> {
 
 /// The successors of a node of [`witness_impl`]'s graph, with the letters of each core's
 /// edges computed once.
-pub(super) struct Successors<'a> {
-    pub(super) tba: &'a Tba,
-    pub(super) fixed: Option<(u32, i128)>,
-    pub(super) letter_cache: HashMap<u32, Vec<Letter>>,
+struct Successors<'a> {
+    tba: &'a Tba,
+    fixed: Option<(u32, i128)>,
+    letter_cache: HashMap<u32, Vec<Letter>>,
     /// Also the tick of a waiting state whose clocks are all saturated (the same state): the
     /// replay of a subsumption cycle needs every step a weaker state has.
-    pub(super) complete: bool,
+    complete: bool,
 }
 
-impl Successors<'_> {
+impl<'a> Successors<'a> {
+    fn new(tba: &'a Tba, fixed: Option<(u32, i128)>) -> Successors<'a> {
+        Successors {
+            tba,
+            fixed,
+            letter_cache: HashMap::new(),
+            complete: false,
+        }
+    }
+
     #[inline]
-    pub(super) fn push(&mut self, n: &Node, out: &mut Vec<(Node, Step)>) {
+    fn push(&mut self, n: &Node, out: &mut Vec<(Node, Step)>) {
         let (tba, fixed, complete) = (self.tba, self.fixed, self.complete);
         let s = &n.state;
         let core = tba.locations[s.loc as usize].core;
@@ -667,7 +622,7 @@ fn lasso_word(
 
 /// The lasso word of a run: the first letter, then the steps of the prefix and of the cycle
 /// (a tick, or a letter read after the fixed step or after the ticks before it).
-pub(super) fn word_of_steps(
+fn word_of_steps(
     tba: &Tba,
     a0: Letter,
     prefix: &[Step],
@@ -731,38 +686,73 @@ fn subsumed_witness(
     fixed: Option<(u32, i128)>,
     budget: &Budget,
 ) -> Result<Option<LassoWord>, Stopped> {
-    use crate::mitl::TimedAutomaton;
-    use crate::subsume::{self, Forest, Unclosed};
-    let sets = tba.acceptance.len();
-    if sets >= 63 {
+    if tba.acceptance.len() >= 64 {
         return Ok(None);
     }
-    let read_bit = 1u64 << sets;
+    let mut succ = Successors::new(tba, fixed);
+    let Some((forest, cycle)) = subsumed_cycle(tba, &mut succ, max_states, budget)? else {
+        return Ok(None);
+    };
+    let a0 = forest
+        .path(cycle[0])
+        .first()
+        .and_then(|&v| forest.label(v).copied());
+    let Some(Some(a0)) = a0 else {
+        return Ok(None);
+    };
+    succ.complete = true;
+    let mut out = Vec::new();
+    let closed = forest.close(
+        &cycle,
+        |q: &Node, r: &Node| -> Result<Option<(Node, Step)>, ()> {
+            out.clear();
+            succ.push(q, &mut out);
+            Ok(out.drain(..).find(|(m, _)| simulates(tba, r, m)))
+        },
+        1 << 12,
+    );
+    let Ok(lasso) = closed else {
+        return Ok(None);
+    };
+    let steps: Vec<Step> = lasso.labels.iter().skip(1).map(|l| l.flatten()).collect();
+    let (pre, cyc) = steps.split_at(lasso.loop_start);
+    let mut cyc = cyc.to_vec();
+    cyc.push(lasso.closing.flatten());
+    Ok(Some(word_of_steps(tba, a0, pre, &cyc, fixed)))
+}
+
+/// Whether node `b` simulates node `a` (same waiting flag, LU simulation of the states).
+fn simulates(tba: &Tba, a: &Node, b: &Node) -> bool {
+    use crate::mitl::TimedAutomaton;
+    a.waiting == b.waiting && tba.simulated_by(&a.state, &b.state)
+}
+
+/// The breadth-first exploration of [`subsumed_witness`] up to its first accepting cycle
+/// (`subsume::Forest::accepting_cycle`, the read bit `1 << sets` included).
+fn subsumed_cycle(
+    tba: &Tba,
+    succ: &mut Successors<'_>,
+    max_states: usize,
+    budget: &Budget,
+) -> Result<Option<(crate::subsume::Forest<Node, Step>, Vec<u32>)>, Stopped> {
+    let read_bit = 1u64 << tba.acceptance.len();
     let full = tba.full_acceptance() | read_bit;
     let acc = |n: &Node| node_acc(tba, n) | if n.waiting { 0 } else { read_bit };
     let class = |n: &Node| u64::from(n.state.loc) << 1 | u64::from(n.waiting);
-    let sim = |a: &Node, b: &Node| a.waiting == b.waiting && tba.simulated_by(&a.state, &b.state);
-    let mut succ = Successors {
-        tba,
-        fixed,
-        letter_cache: HashMap::new(),
-        complete: false,
-    };
-    let mut forest: Forest<Node, Step> = Forest::new();
+    let sim = |a: &Node, b: &Node| simulates(tba, a, b);
+    let mut forest = crate::subsume::Forest::new();
     for (n, l) in initial_nodes(tba) {
         let (c, a) = (class(&n), acc(&n));
         forest.insert(None, Some(l), n, c, a, sim);
     }
     let max_bytes = budget.max_bytes.unwrap_or(u64::MAX);
     let node_bytes = 2 * node_bytes(tba);
-    let mut look = 1usize << 10;
     let mut buf = Vec::new();
-    let cycle = loop {
+    loop {
         let next = forest.next_to_expand();
-        if next.is_none() || forest.len() >= look {
-            look = forest.len().saturating_mul(2);
+        if forest.look_due(next.is_none()) {
             if let Some(c) = forest.accepting_cycle(full) {
-                break c;
+                return Ok(Some((forest, c)));
             }
         }
         let Some(i) = next else {
@@ -788,38 +778,5 @@ fn subsumed_witness(
             let (c, a) = (class(&m), acc(&m));
             forest.insert(Some(i), Some(l), m, c, a, sim);
         }
-    };
-    let Some(&r0) = cycle.first() else {
-        return Ok(None);
-    };
-    let path = forest.path(r0);
-    let Some(Some(a0)) = path.first().and_then(|&v| forest.label(v)).copied() else {
-        return Ok(None);
-    };
-    let prefix: Vec<(Node, Option<Step>)> = path
-        .iter()
-        .map(|&v| (forest.node(v).clone(), forest.label(v).copied()))
-        .collect();
-    let targets: Vec<Node> = cycle.iter().map(|&v| forest.node(v).clone()).collect();
-    succ.complete = true;
-    let mut out = Vec::new();
-    let closed = subsume::close(
-        prefix,
-        &targets,
-        |q: &Node, r: &Node| -> Result<Option<(Node, Step)>, ()> {
-            out.clear();
-            succ.push(q, &mut out);
-            Ok(out.drain(..).find(|(m, _)| sim(r, m)))
-        },
-        1 << 12,
-    );
-    let lasso = match closed {
-        Ok(l) => l,
-        Err(Unclosed::Stop(())) | Err(Unclosed::Failed) => return Ok(None),
-    };
-    let steps: Vec<Step> = lasso.labels.iter().skip(1).map(|l| l.flatten()).collect();
-    let (pre, cyc) = steps.split_at(lasso.loop_start);
-    let mut cyc = cyc.to_vec();
-    cyc.push(lasso.closing.flatten());
-    Ok(Some(word_of_steps(tba, a0, pre, &cyc, fixed)))
+    }
 }

@@ -71,6 +71,28 @@ pub(crate) fn state_bytes(words: usize) -> u64 {
 pub(crate) const KEY_BYTES: u64 = 192;
 
 impl Budget {
+    /// A budget of `limits`, nothing spent, its clock started now.
+    pub(crate) fn new(limits: &super::types::SearchLimits) -> Budget {
+        Budget {
+            start: Instant::now(),
+            max_states: limits.max_states,
+            max_seconds: limits.max_seconds,
+            explored: 0,
+            joint: 0,
+            relaxed: 0,
+            iterations: 0,
+            cycle_tests: 0,
+            decomposed: 0,
+            exact: 0,
+            repairs: 0,
+            subsumption: 0,
+            cap: None,
+            bytes: 0,
+            max_bytes: limits.max_memory,
+            state_bytes: state_bytes(2),
+        }
+    }
+
     #[inline]
     pub(crate) fn tick(&mut self) -> Result<(), Stop> {
         self.explored += 1;
@@ -89,6 +111,16 @@ impl Budget {
         }
         Ok(())
     }
+}
+
+/// The joint acceptance mask of joint state `st` of `comp` (agent `a`'s sets shifted by
+/// `comp.shift[a]`).
+pub(super) fn joint_acc(auts: &[Box<dyn AgentAutomaton + '_>], comp: &Comp, st: &[u32]) -> u64 {
+    let mut m = 0u64;
+    for (a, &g) in comp.agents.iter().enumerate() {
+        m |= shl(auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
+    }
+    m
 }
 
 /// The product of one agent's automaton with the geometric WTS (every move to an adjacent cell
@@ -521,11 +553,7 @@ impl<'e, 'a, 'm> Engine<'e, 'a, 'm> {
     }
 
     fn joint_acc(&self, comp: &Comp, st: &[u32]) -> u64 {
-        let mut m = 0u64;
-        for (a, &g) in comp.agents.iter().enumerate() {
-            m |= shl(self.auts[g].accepting(st[2 + 2 * a]), comp.shift[a]);
-        }
-        m
+        joint_acc(&self.auts, comp, st)
     }
 
     /// Calls `f` on every joint successor (agent 0 most significant, each agent's moves in

@@ -10,16 +10,18 @@
 //! other. When it ends without a lasso, which proves nothing, the complete relaxed products
 //! are built and the exact searches decide as they always have.
 
-use super::engine::{state_bytes, Comp, Engine, Lasso, Move, Prune, Stop, CHUNK, INF};
+use super::engine::{
+    joint_acc, state_bytes, Budget, Comp, Engine, Lasso, Move, Prune, Stop, CHUNK, INF,
+};
 use super::tba::AgentAutomaton;
-use crate::subsume::{self, Forest, Insert, Unclosed};
+use crate::subsume::{Forest, Insert, Unclosed};
 use std::hash::Hasher;
 
 /// The states of one agent's relaxed product built before the default search turns to the
 /// subsumption search instead (more than every spec of `specs/` and `tests/synth/` needs).
 pub const RELAXED_FIRST: u64 = 65_536;
 
-/// Rounds of replay allowed to close a cycle into a lasso ([`subsume::close`]).
+/// Rounds of replay allowed to close a cycle into a lasso ([`Forest::close`]).
 const MAX_ROUNDS: usize = 1 << 12;
 
 /// Whether joint state `b` simulates `a`: same step-0 flag, same cells, and each agent's
@@ -47,25 +49,32 @@ fn joint_class(auts: &[Box<dyn AgentAutomaton + '_>], agents: &[usize], s: &[u32
     h.finish()
 }
 
-fn joint_acc(auts: &[Box<dyn AgentAutomaton + '_>], comp: &Comp, s: &[u32]) -> u64 {
-    let mut m = 0u64;
-    for (x, &g) in comp.agents.iter().enumerate() {
-        m |= auts[g]
-            .accepting(s[2 + 2 * x])
-            .checked_shl(comp.shift[x])
-            .unwrap_or(0);
+/// Offers joint state `t`, reached from `parent`, to the forest; a stored state counts
+/// against the budget.
+fn offer(
+    auts: &[Box<dyn AgentAutomaton + '_>],
+    comp: &Comp,
+    budget: &mut Budget,
+    forest: &mut Forest<Vec<u32>, ()>,
+    parent: Option<u32>,
+    t: &[u32],
+) -> Result<(), Stop> {
+    let agents = &comp.agents;
+    let (class, acc) = (joint_class(auts, agents, t), joint_acc(auts, comp, t));
+    let label = parent.map(|_| ());
+    let ins = forest.insert(parent, label, t.to_vec(), class, acc, |a, b| {
+        joint_sim(auts, agents, a, b)
+    });
+    if let Insert::New(_) = ins {
+        budget.tick()?;
+        budget.joint += 1;
     }
-    m
+    Ok(())
 }
 
 /// Every move is a candidate (no heuristic prunes; agents whose relaxed product is built
 /// still drop the moves to states that reach no accepting cycle, which is exact).
 const ALL: Prune = Prune::Goal(INF - 1);
-
-/// The first look for a cycle comes after this many stored states, each later one after a
-/// quarter more (and one when nothing is left to expand): the searches for cycles (linear in
-/// the states and edges) cost at most about five times what the last one does.
-const FIRST_LOOK: usize = 1 << 10;
 
 impl Engine<'_, '_, '_> {
     /// A lasso of the component found by the subsumption search, `None` when the search
@@ -79,21 +88,9 @@ impl Engine<'_, '_, '_> {
         let mut buf = Vec::new();
         let starts = self.initial_joint_states(&comp, agents, &mut buf)?;
         let mut forest: Forest<Vec<u32>, ()> = Forest::new();
-        for s in starts {
-            let (class, acc) = (
-                joint_class(&self.auts, agents, &s),
-                joint_acc(&self.auts, &comp, &s),
-            );
-            let auts = &self.auts;
-            let ins = forest.insert(None, None, s, class, acc, |a, b| {
-                joint_sim(auts, agents, a, b)
-            });
-            if let Insert::New(_) = ins {
-                self.budget.tick()?;
-                self.budget.joint += 1;
-            }
+        for s in &starts {
+            offer(&self.auts, &comp, &mut self.budget, &mut forest, None, s)?;
         }
-        let mut look = FIRST_LOOK;
         loop {
             let mut ids = Vec::with_capacity(CHUNK);
             while ids.len() < CHUNK {
@@ -102,8 +99,7 @@ impl Engine<'_, '_, '_> {
                     None => break,
                 }
             }
-            if ids.is_empty() || forest.len() >= look {
-                look = forest.len() + forest.len() / 4 + 1;
+            if forest.look_due(ids.is_empty()) {
                 if let Some(cycle) = forest.accepting_cycle(comp.full) {
                     return self.close_cycle(&comp, &forest, &cycle);
                 }
@@ -129,23 +125,15 @@ impl Engine<'_, '_, '_> {
         buf: &mut Vec<u32>,
     ) -> Result<(), Stop> {
         let (auts, budget) = (&self.auts, &mut self.budget);
-        let agents = &comp.agents;
         Self::each_successor(per, buf, |t| {
-            let (class, acc) = (joint_class(auts, agents, t), joint_acc(auts, comp, t));
-            let ins = forest.insert(Some(i), Some(()), t.to_vec(), class, acc, |a, b| {
-                joint_sim(auts, agents, a, b)
-            });
-            if let Insert::New(_) = ins {
-                budget.tick()?;
-                budget.joint += 1;
-            }
+            offer(auts, comp, budget, forest, Some(i), t)?;
             Ok(false)
         })?;
         Ok(())
     }
 
     /// The real lasso of `cycle` (stored ids, [`Forest::accepting_cycle`]): the tree path to
-    /// its first state, then its steps replayed ([`subsume::close`]); `None` when the replay
+    /// its first state, then its steps replayed ([`Forest::close`]); `None` when the replay
     /// fails, which is no verdict either.
     fn close_cycle(
         &mut self,
@@ -153,19 +141,9 @@ impl Engine<'_, '_, '_> {
         forest: &Forest<Vec<u32>, ()>,
         cycle: &[u32],
     ) -> Result<Option<Lasso>, Stop> {
-        let Some(&r0) = cycle.first() else {
-            return Ok(None);
-        };
-        let prefix: Vec<(Vec<u32>, Option<()>)> = forest
-            .path(r0)
-            .iter()
-            .map(|&v| (forest.node(v).clone(), None))
-            .collect();
-        let targets: Vec<Vec<u32>> = cycle.iter().map(|&v| forest.node(v).clone()).collect();
         let mut buf = Vec::new();
-        let closed = subsume::close(
-            prefix,
-            &targets,
+        let closed = forest.close(
+            cycle,
             |q: &Vec<u32>, p: &Vec<u32>| -> Result<Option<(Vec<u32>, ())>, Stop> {
                 let moves = self.batch_moves(comp, std::slice::from_ref(q), &[ALL])?;
                 let mut hit = None;

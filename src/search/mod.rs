@@ -39,8 +39,7 @@ use crate::diag::Diagnostic;
 use crate::geometry::Hex;
 use crate::mitl::TimedAutomaton;
 use crate::model::Model;
-use engine::{Budget, CompResult, Engine, Stop};
-use std::time::Instant;
+use engine::{Budget, CompResult, Engine, Lasso, Stop};
 
 // `Diagnostic` is the project's one error type; it is large but returned once per search.
 #[allow(clippy::result_large_err)]
@@ -139,7 +138,49 @@ pub fn search_cached<'m>(
     only: Option<&[usize]>,
     hint: Option<&PlanHint>,
 ) -> Result<SearchOutcome, Diagnostic> {
-    let automata = &cache.auts;
+    let comps: Vec<Vec<usize>> = components(model)
+        .into_iter()
+        .filter(|c| {
+            only.map(|o| c.iter().any(|g| o.contains(g)))
+                .unwrap_or(true)
+        })
+        .collect();
+    let letters = letters_within_limits(model, &cache.auts, &comps)?;
+    let mut eng = Engine {
+        model,
+        grid: &model.grid,
+        auts: std::mem::take(&mut cache.auts),
+        letters,
+        abs,
+        budget: Budget::new(limits),
+        relaxed: std::mem::take(&mut cache.relaxed),
+        strategy: limits.strategy,
+        relaxed_first: limits.relaxed_first,
+        solver_failed: Default::default(),
+    };
+    let result = run(&mut eng, &comps, hint, &mut cache.large);
+    let explored = eng.budget.explored;
+    cache.auts = eng.auts;
+    cache.relaxed = eng.relaxed;
+    match result {
+        Ok(o) => Ok(o),
+        Err(Stop::Limit(which)) => Ok(SearchOutcome::LimitReached { which, explored }),
+        Err(Stop::Cap) => Err(Diagnostic::error(
+            "E0600",
+            "internal: a local search budget escaped the decomposed search",
+        )),
+    }
+}
+
+/// Each agent's letters of the cells, after the sizes the product supports are checked: the
+/// automata given match the agents, at most 64 propositions per task (E0601) and 64
+/// acceptance sets per component (E0602).
+#[allow(clippy::result_large_err)]
+fn letters_within_limits(
+    model: &Model,
+    automata: &[Box<dyn AgentAutomaton + '_>],
+    comps: &[Vec<usize>],
+) -> Result<Vec<Vec<crate::mitl::Letter>>, Diagnostic> {
     let n = model.agents.len();
     if automata.len() != n {
         return Err(Diagnostic::error(
@@ -171,14 +212,7 @@ pub fn search_cached<'m>(
         }
         letters.push(cell_letters(model, i, a.props()));
     }
-    let comps: Vec<Vec<usize>> = components(model)
-        .into_iter()
-        .filter(|c| {
-            only.map(|o| c.iter().any(|g| o.contains(g)))
-                .unwrap_or(true)
-        })
-        .collect();
-    for c in &comps {
+    for c in comps {
         let sets: usize = c.iter().map(|&g| automata[g].acceptance_sets()).sum();
         if sets > 64 {
             let ag = &model.agents[c[0]];
@@ -197,70 +231,27 @@ pub fn search_cached<'m>(
             .with_help("simplify the tasks (each unbounded until adds an acceptance set)"));
         }
     }
-    let mut eng = Engine {
-        model,
-        grid: &model.grid,
-        auts: std::mem::take(&mut cache.auts),
-        letters,
-        abs,
-        budget: Budget {
-            start: Instant::now(),
-            max_states: limits.max_states,
-            max_seconds: limits.max_seconds,
-            explored: 0,
-            joint: 0,
-            relaxed: 0,
-            iterations: 0,
-            cycle_tests: 0,
-            decomposed: 0,
-            exact: 0,
-            repairs: 0,
-            subsumption: 0,
-            cap: None,
-            bytes: 0,
-            max_bytes: limits.max_memory,
-            state_bytes: engine::state_bytes(2),
-        },
-        relaxed: std::mem::take(&mut cache.relaxed),
-        strategy: limits.strategy,
-        relaxed_first: limits.relaxed_first,
-        solver_failed: Default::default(),
-    };
-    let result = run(&mut eng, &comps, hint, &mut cache.large);
-    let explored = eng.budget.explored;
-    cache.auts = eng.auts;
-    cache.relaxed = eng.relaxed;
-    match result {
-        Ok(o) => Ok(o),
-        Err(Stop::Limit(which)) => Ok(SearchOutcome::LimitReached { which, explored }),
-        Err(Stop::Cap) => Err(Diagnostic::error(
-            "E0600",
-            "internal: a local search budget escaped the decomposed search",
-        )),
-    }
+    Ok(letters)
 }
 
 /// The lasso of one component: the subsumption search first when one of its agents has a
 /// `large` relaxed product (then, if it finds none, the relaxed products are built after all);
 /// for coupled agents decomposition, then the exact joint search when it gives up; for one
-/// agent the exact search. `Err`: the relaxed product of an agent proves there is no plan.
+/// agent the exact search.
 fn plan_component(
     eng: &mut Engine<'_, '_, '_>,
     comp: &[usize],
     large: &[bool],
     hint: Option<&PlanHint>,
-) -> Result<Result<CompResult, NoPlanReason>, Stop> {
-    let large_now = |g: usize| large.get(g).copied().unwrap_or(false) && eng.relaxed[g].is_none();
-    if comp.iter().any(|&g| large_now(g)) {
+) -> Result<CompResult, Stop> {
+    if comp.iter().any(|&g| large[g] && eng.relaxed[g].is_none()) {
         if let Some(lasso) = eng.subsumption(comp)? {
             eng.budget.subsumption += 1;
-            return Ok(Ok(CompResult::Found(lasso)));
+            return Ok(CompResult::Found(lasso));
         }
         for &g in comp {
-            if eng.relaxed[g].is_none() {
-                if let Err(reason) = eng.build_relaxed(g)? {
-                    return Ok(Err(reason));
-                }
+            if let Err(reason) = eng.build_relaxed(g)? {
+                return Ok(CompResult::None(reason));
             }
         }
     }
@@ -272,7 +263,7 @@ fn plan_component(
     } else {
         None
     };
-    Ok(Ok(match decomposed {
+    Ok(match decomposed {
         Some(lasso) => {
             eng.budget.decomposed += 1;
             CompResult::Found(lasso)
@@ -281,7 +272,63 @@ fn plan_component(
             eng.budget.exact += 1;
             eng.component(comp)?
         }
-    }))
+    })
+}
+
+/// Cheapest test first: each agent's relaxed product, alone on the geometry (its reason when
+/// it proves there is no plan). In the default strategy an agent whose relaxed product is
+/// over `relaxed_first` states (fine time) is marked `large` and left to the subsumption
+/// search of its component.
+fn relaxed_products(
+    eng: &mut Engine<'_, '_, '_>,
+    comps: &[Vec<usize>],
+    large: &mut [bool],
+) -> Result<Option<NoPlanReason>, Stop> {
+    let cap = (eng.strategy == Strategy::Decomposed).then_some(eng.relaxed_first);
+    let mut agents: Vec<usize> = comps.iter().flatten().copied().collect();
+    agents.sort_unstable();
+    for g in agents {
+        if cap.is_some() && large[g] && eng.relaxed[g].is_none() {
+            continue;
+        }
+        match eng.build_relaxed_capped(g, cap)? {
+            Some(Ok(())) => {}
+            Some(Err(reason)) => return Ok(Some(reason)),
+            None => large[g] = true,
+        }
+    }
+    Ok(None)
+}
+
+/// The run of every agent of `comp` along its lasso.
+fn agent_runs(
+    eng: &Engine<'_, '_, '_>,
+    comp: &[usize],
+    lasso: &Lasso,
+    runs: &mut [Option<AgentRun>],
+) {
+    let model = eng.model;
+    for (a, &g) in comp.iter().enumerate() {
+        let cells: Vec<Hex> = lasso
+            .states
+            .iter()
+            .map(|s| eng.grid.cells()[s[1 + 2 * a] as usize])
+            .collect();
+        let tba_states = lasso
+            .states
+            .iter()
+            .map(|s| eng.auts[g].describe(s[2 + 2 * a]))
+            .collect();
+        let labels = cells.iter().map(|&c| cell_labels(model, g, c)).collect();
+        runs[g] = Some(AgentRun {
+            agent: g,
+            name: model.agents[g].name.clone(),
+            cells,
+            tba_states,
+            labels,
+            loop_start: lasso.loop_start,
+        });
+    }
 }
 
 fn run(
@@ -291,86 +338,32 @@ fn run(
     large: &mut [bool],
 ) -> Result<SearchOutcome, Stop> {
     let model = eng.model;
-    let n = model.agents.len();
-    // Cheapest test first: each agent alone on the geometry. In the default strategy an
-    // agent whose relaxed product is too large for that (fine time) is left to the
-    // subsumption search of its component first.
-    let cap = (eng.strategy == Strategy::Decomposed).then_some(eng.relaxed_first);
-    let mut agents: Vec<usize> = comps.iter().flatten().copied().collect();
-    agents.sort_unstable();
-    for g in agents {
-        if large.get(g).copied().unwrap_or(false) && eng.relaxed[g].is_none() && cap.is_some() {
-            continue;
-        }
-        match eng.build_relaxed_capped(g, cap)? {
-            Some(Ok(())) => {}
-            Some(Err(reason)) => {
-                return Ok(SearchOutcome::NoPlan {
-                    explored: eng.budget.explored,
-                    reason,
-                })
-            }
-            None => {
-                if let Some(l) = large.get_mut(g) {
-                    *l = true;
-                }
-            }
-        }
+    let no_plan = |eng: &Engine, reason| SearchOutcome::NoPlan {
+        explored: eng.budget.explored,
+        reason,
+    };
+    if let Some(reason) = relaxed_products(eng, comps, large)? {
+        return Ok(no_plan(eng, reason));
     }
-    let mut runs: Vec<Option<AgentRun>> = (0..n).map(|_| None).collect();
+    let mut runs: Vec<Option<AgentRun>> = (0..model.agents.len()).map(|_| None).collect();
     let mut shapes = Vec::new();
     let mut hints = Vec::new();
     for comp in comps {
-        let found = match plan_component(eng, comp, large, hint)? {
-            Ok(found) => found,
-            Err(reason) => {
-                return Ok(SearchOutcome::NoPlan {
-                    explored: eng.budget.explored,
-                    reason,
-                })
-            }
+        let lasso = match plan_component(eng, comp, large, hint)? {
+            CompResult::None(reason) => return Ok(no_plan(eng, reason)),
+            CompResult::Found(lasso) => lasso,
         };
-        match found {
-            CompResult::None(reason) => {
-                return Ok(SearchOutcome::NoPlan {
-                    explored: eng.budget.explored,
-                    reason,
-                })
-            }
-            CompResult::Found(lasso) => {
-                hints.push(HintComp {
-                    agents: comp.clone(),
-                    states: lasso.states.clone(),
-                    loop_start: lasso.loop_start,
-                });
-                for (a, &g) in comp.iter().enumerate() {
-                    let cells: Vec<Hex> = lasso
-                        .states
-                        .iter()
-                        .map(|s| eng.grid.cells()[s[1 + 2 * a] as usize])
-                        .collect();
-                    let tba_states = lasso
-                        .states
-                        .iter()
-                        .map(|s| eng.auts[g].describe(s[2 + 2 * a]))
-                        .collect();
-                    let labels = cells.iter().map(|&c| cell_labels(model, g, c)).collect();
-                    runs[g] = Some(AgentRun {
-                        agent: g,
-                        name: model.agents[g].name.clone(),
-                        cells,
-                        tba_states,
-                        labels,
-                        loop_start: lasso.loop_start,
-                    });
-                }
-                shapes.push(ComponentPlan {
-                    agents: comp.clone(),
-                    prefix: lasso.loop_start,
-                    cycle: lasso.states.len() - lasso.loop_start,
-                });
-            }
-        }
+        agent_runs(eng, comp, &lasso, &mut runs);
+        shapes.push(ComponentPlan {
+            agents: comp.clone(),
+            prefix: lasso.loop_start,
+            cycle: lasso.states.len() - lasso.loop_start,
+        });
+        hints.push(HintComp {
+            agents: comp.clone(),
+            states: lasso.states,
+            loop_start: lasso.loop_start,
+        });
     }
     let stats = SearchStats {
         explored: eng.budget.explored,
