@@ -727,6 +727,9 @@ fn simulates(tba: &Tba, a: &Node, b: &Node) -> bool {
     a.waiting == b.waiting && tba.simulated_by(&a.state, &b.state)
 }
 
+/// The forest of [`subsumed_cycle`].
+type SubForest = crate::subsume::Forest<Node, Step>;
+
 /// The breadth-first exploration of [`subsumed_witness`] up to its first accepting cycle
 /// (`subsume::Forest::accepting_cycle`, the read bit `1 << sets` included).
 fn subsumed_cycle(
@@ -734,7 +737,7 @@ fn subsumed_cycle(
     succ: &mut Successors<'_>,
     max_states: usize,
     budget: &Budget,
-) -> Result<Option<(crate::subsume::Forest<Node, Step>, Vec<u32>)>, Stopped> {
+) -> Result<Option<(SubForest, Vec<u32>)>, Stopped> {
     let read_bit = 1u64 << tba.acceptance.len();
     let full = tba.full_acceptance() | read_bit;
     let acc = |n: &Node| node_acc(tba, n) | if n.waiting { 0 } else { read_bit };
