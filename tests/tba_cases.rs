@@ -554,12 +554,22 @@ fn limits_are_reported() {
 fn every_code_of_the_lowering_has_its_doc() {
     // The codes src/mitl emits (grep "E04\|W04" src/mitl); each needs docs/errors/CODE.md whose
     // first line is `# CODE: title`.
-    let dir = format!("{}/src/mitl", env!("CARGO_MANIFEST_DIR"));
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "rs"))
-        .collect();
+    // every `.rs` file under src/mitl, its directories (`tba/`) included
+    let mut dirs = vec![std::path::PathBuf::from(format!(
+        "{}/src/mitl",
+        env!("CARGO_MANIFEST_DIR")
+    ))];
+    let mut files = Vec::new();
+    while let Some(dir) = dirs.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                files.push(p);
+            }
+        }
+    }
     files.sort();
     assert!(files.len() >= 8, "{files:?}");
     let src: String = files

@@ -230,7 +230,7 @@ fn run(cases: u32, max_bound: i128, max_gap: u32, words: usize, seed_name: &str)
 }
 
 /// `G (p -> φ)` with a timed obligation φ under `G` whose window does not start at 0: the
-/// ordered copies of two-sided `U` and the blocks of two-sided `R` (`src/mitl/tba.rs`), with
+/// ordered copies of two-sided `U` and the blocks of two-sided `R` (`src/mitl/tba/`), with
 /// longer, denser words than the general generator so that many copies are pending at once.
 fn response_strategy(max_lo: i128, max_len: i128) -> impl Strategy<Value = F> {
     let window = (1..=max_lo, any::<bool>(), 1..=max_len, any::<bool>())
