@@ -56,7 +56,6 @@ pub struct Forest<N, L> {
     dead: Vec<bool>,
     /// The next state to expand (every state below it is expanded or dead).
     cursor: usize,
-    edges: usize,
     /// The size at which [`Forest::look_due`] next says yes.
     look: usize,
 }
@@ -80,7 +79,6 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
             buckets: fx::map(),
             dead: Vec::new(),
             cursor: 0,
-            edges: 0,
             look: FIRST_LOOK,
         }
     }
@@ -107,7 +105,7 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
 
     /// Edges down the simulation recorded so far.
     pub fn edges(&self) -> usize {
-        self.edges
+        self.down.iter().map(Vec::len).sum()
     }
 
     pub fn node(&self, id: u32) -> &N {
@@ -131,7 +129,6 @@ impl<N: Clone + Eq + Hash, L: Clone> Forest<N, L> {
             let out = &mut self.down[p as usize];
             if !out.contains(&r) {
                 out.push(r);
-                self.edges += 1;
             }
         }
     }

@@ -315,3 +315,103 @@ fn differential_small_bounds() {
 fn differential_long() {
     run(10_000, 5, 4, 20, "tba-differential-long");
 }
+
+/// `Tba::simulated_by` is a simulation (docs/search.md § Fine time): for every pair of
+/// reachable states `a`, `b` with `b` simulating `a`, both accept alike, and for every delay
+/// (1 to saturation + 1 ticks) and letter every successor of `a` is simulated by a successor
+/// of `b`. Reachable states up to 1,500 per automaton; the response formulas (ordered copies,
+/// blocks) and the general ones.
+fn check_simulation(tba: &Tba, nprops: usize) -> Result<usize, TestCaseError> {
+    use mitlc::mitl::{TbaState, TimedAutomaton};
+    let letters: Vec<u64> = (0..1u64 << nprops).collect();
+    let delays: Vec<Q> = (1..=tba.saturation + 1)
+        .map(|k| q(k as i128) * tba.delta)
+        .collect();
+    let succ = |s: &TbaState| -> Vec<Vec<TbaState>> {
+        let mut out = Vec::new();
+        for d in &delays {
+            for &a in &letters {
+                out.push(tba.successors(s, d, a));
+            }
+        }
+        out
+    };
+    let mut seen: BTreeSet<TbaState> = BTreeSet::new();
+    let mut queue: Vec<TbaState> = Vec::new();
+    for &a in &letters {
+        for s in tba.initial(a) {
+            if seen.insert(s.clone()) {
+                queue.push(s);
+            }
+        }
+    }
+    let mut i = 0;
+    while i < queue.len() && queue.len() < 1500 {
+        for v in succ(&queue[i]) {
+            for s in v {
+                if seen.insert(s.clone()) {
+                    queue.push(s);
+                }
+            }
+        }
+        i += 1;
+    }
+    let mut pairs = 0;
+    for a in &queue {
+        for b in &queue {
+            if a == b || !tba.simulated_by(a, b) {
+                continue;
+            }
+            pairs += 1;
+            prop_assert_eq!(tba.accepting(a), tba.accepting(b));
+            for (sa, sb) in succ(a).iter().zip(succ(b)) {
+                for x in sa {
+                    prop_assert!(
+                        sb.iter().any(|y| tba.simulated_by(x, y)),
+                        "{:?} simulates {:?}, but no successor of it simulates {:?}",
+                        b,
+                        a,
+                        x
+                    );
+                }
+            }
+        }
+    }
+    Ok(pairs)
+}
+
+#[test]
+fn lu_simulation_is_a_simulation() {
+    let mut config = Config::with_cases(150);
+    config.failure_persistence = None;
+    let mut s = [0u8; 32];
+    for (i, b) in b"tba-lu-simulation".iter().enumerate() {
+        s[i] = *b;
+    }
+    let mut runner = TestRunner::new_with_rng(
+        config,
+        proptest::test_runner::TestRng::from_seed(proptest::test_runner::RngAlgorithm::ChaCha, &s),
+    );
+    let pairs = std::cell::Cell::new(0usize);
+    let strat = (
+        prop_oneof![
+            response_strategy(4, 3),
+            formula_strategy(3, 4).prop_map(|f| fold(&f, 3))
+        ],
+        prop_oneof![Just((1i128, 1i128)), Just((1, 2))],
+    );
+    let result = runner.run(&strat, |(fs, (un, ud))| {
+        let unit = Q::new(un, ud);
+        let f = build(&fs, unit);
+        let Ok(tba) = lower(&f, &props(&PROPS[..3]), &unit, &TbaLimits::default()) else {
+            return Ok(());
+        };
+        pairs.set(pairs.get() + check_simulation(&tba, 3)?);
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    // the relation is not only equality on these automata
+    assert!(pairs.get() > 1000, "{} strict pairs", pairs.get());
+}
