@@ -317,7 +317,8 @@ fn differential_long() {
 }
 
 /// `Tba::simulated_by` is a simulation (docs/search.md § Fine time): for every pair of
-/// reachable states `a`, `b` with `b` simulating `a`, both accept alike, and for every delay
+/// reachable states `a`, `b` with `b` simulating `a`, both accept alike and have the same
+/// class (`sim_class`), and for every delay
 /// (1 to saturation + 1 ticks) and letter every successor of `a` is simulated by a successor
 /// of `b`. Reachable states up to 1,500 per automaton; the response formulas (ordered copies,
 /// blocks) and the general ones.
@@ -364,6 +365,8 @@ fn check_simulation(tba: &Tba, nprops: usize) -> Result<usize, TestCaseError> {
             }
             pairs += 1;
             prop_assert_eq!(tba.accepting(a), tba.accepting(b));
+            // related states share their class (the searches compare only within one)
+            prop_assert_eq!(tba.sim_class(a), tba.sim_class(b));
             for (sa, sb) in succ(a).iter().zip(succ(b)) {
                 for x in sa {
                     prop_assert!(

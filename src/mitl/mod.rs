@@ -37,9 +37,11 @@ pub trait TimedAutomaton {
     fn initial(&self, letter: Letter) -> Vec<Self::State>;
     fn successors(&self, s: &Self::State, delay: &Q, letter: Letter) -> Vec<Self::State>;
     fn accepting(&self, s: &Self::State) -> u64;
-    /// The class of `s` for [`TimedAutomaton::simulated_by`]: states of different classes are
-    /// never compared. `None` (the default): every state is its own class.
-    fn sim_class(&self, _s: &Self::State) -> Option<u32> {
+    /// The class of `s` for [`TimedAutomaton::simulated_by`]: equal for two states one of
+    /// which simulates the other, so that states of different classes are never compared
+    /// (a hash: equal classes do not make states related). `None` (the default): every state
+    /// is its own class.
+    fn sim_class(&self, _s: &Self::State) -> Option<u64> {
         None
     }
     /// Whether `b` simulates `a`: `a` and `b` accept in the same way (same acceptance sets)

@@ -11,7 +11,7 @@
 
 use super::tba::{Budget, Tba, TbaState, DEADLINE_STRIDE};
 use super::word::LassoWord;
-use super::Letter;
+use super::{Letter, TimedAutomaton};
 use crate::rational::{self, Q};
 use hashbrown::HashTable;
 use std::collections::{BTreeSet, HashMap, VecDeque};
@@ -723,7 +723,6 @@ fn subsumed_witness(
 
 /// Whether node `b` simulates node `a` (same waiting flag, LU simulation of the states).
 fn simulates(tba: &Tba, a: &Node, b: &Node) -> bool {
-    use crate::mitl::TimedAutomaton;
     a.waiting == b.waiting && tba.simulated_by(&a.state, &b.state)
 }
 
@@ -741,7 +740,10 @@ fn subsumed_cycle(
     let read_bit = 1u64 << tba.acceptance.len();
     let full = tba.full_acceptance() | read_bit;
     let acc = |n: &Node| node_acc(tba, n) | if n.waiting { 0 } else { read_bit };
-    let class = |n: &Node| u64::from(n.state.loc) << 1 | u64::from(n.waiting);
+    let class = |n: &Node| {
+        let c = tba.sim_class(&n.state).unwrap_or(u64::from(n.state.loc));
+        c.rotate_left(1) ^ u64::from(n.waiting)
+    };
     let sim = |a: &Node, b: &Node| simulates(tba, a, b);
     let mut forest = crate::subsume::Forest::new();
     for (n, l) in initial_nodes(tba) {

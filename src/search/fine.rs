@@ -44,7 +44,7 @@ fn joint_class(auts: &[Box<dyn AgentAutomaton + '_>], agents: &[usize], s: &[u32
     h.write_u32(s[0]);
     for (x, &g) in agents.iter().enumerate() {
         h.write_u32(s[1 + 2 * x]);
-        h.write_u32(auts[g].sim_class(s[2 + 2 * x]));
+        h.write_u64(auts[g].sim_class(s[2 + 2 * x]));
     }
     h.finish()
 }

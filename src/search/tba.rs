@@ -47,7 +47,7 @@ pub trait AgentAutomaton {
     fn interned(&self) -> usize;
     /// The state's simulation class ([`TimedAutomaton::sim_class`], the state itself by
     /// default): states of different classes are never compared.
-    fn sim_class(&self, s: u32) -> u32;
+    fn sim_class(&self, s: u32) -> u64;
     /// Whether `b` simulates `a` ([`TimedAutomaton::simulated_by`]).
     fn simulated_by(&self, a: u32, b: u32) -> bool;
 }
@@ -59,6 +59,8 @@ pub struct Interned<'a, A: TimedAutomaton> {
     states: Vec<A::State>,
     ids: HashMap<A::State, u32>,
     acc: Vec<u64>,
+    /// Each state's [`TimedAutomaton::sim_class`] (its id when it has none).
+    class: Vec<u64>,
     succ: FxHashMap<(u32, Letter), Box<[u32]>>,
 }
 
@@ -70,6 +72,7 @@ impl<'a, A: TimedAutomaton> Interned<'a, A> {
             states: Vec::new(),
             ids: HashMap::new(),
             acc: Vec::new(),
+            class: Vec::new(),
             succ: fx::map(),
         }
     }
@@ -87,6 +90,8 @@ impl<'a, A: TimedAutomaton> Interned<'a, A> {
             (1u64 << sets) - 1
         };
         self.acc.push(self.aut.accepting(&s) & full);
+        self.class
+            .push(self.aut.sim_class(&s).unwrap_or(u64::from(id)));
         self.ids.insert(s.clone(), id);
         self.states.push(s);
         id
@@ -138,18 +143,15 @@ impl<A: TimedAutomaton> AgentAutomaton for Interned<'_, A> {
     fn interned(&self) -> usize {
         self.states.len()
     }
-    fn sim_class(&self, s: u32) -> u32 {
-        match self.states.get(s as usize) {
-            Some(st) => self.aut.sim_class(st).unwrap_or(s),
-            None => s,
-        }
+    fn sim_class(&self, s: u32) -> u64 {
+        self.class.get(s as usize).copied().unwrap_or(u64::from(s))
     }
     fn simulated_by(&self, a: u32, b: u32) -> bool {
         if a == b {
             return true;
         }
         match (self.states.get(a as usize), self.states.get(b as usize)) {
-            (Some(x), Some(y)) => self.aut.sim_class(x).is_some() && self.aut.simulated_by(x, y),
+            (Some(x), Some(y)) => self.aut.simulated_by(x, y),
             _ => false,
         }
     }

@@ -621,8 +621,17 @@ impl TimedAutomaton for Tba {
         self.locations.get(s.loc as usize).map_or(0, |l| l.acc)
     }
 
-    fn sim_class(&self, s: &TbaState) -> Option<u32> {
-        Some(s.loc)
+    /// The location and every clock's value capped at the smaller of its bounds,
+    /// `min(v, l, u1)`: below that cap a related value is the same value, at or above it a
+    /// related value is at or above it too (see `lu_bounds`).
+    fn sim_class(&self, s: &TbaState) -> Option<u64> {
+        let mut h = Fx::default();
+        h.write_u32(s.loc);
+        for (c, &v) in s.clocks.iter().enumerate() {
+            let (l, u1) = self.lu.get(c).copied().unwrap_or((u32::MAX, u32::MAX));
+            h.write_u32(v.min(l.min(u1)));
+        }
+        Some(h.finish())
     }
 
     /// LU simulation (see `lu_bounds`): same location, every clock related by its bounds.
