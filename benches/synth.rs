@@ -2,9 +2,11 @@
 //! example on larger workspaces (40×40, 80×80: only the `bounds` line changes), and more
 //! agents (groups of three paper-like agents placed farther apart than the sensing radius, so
 //! each group is its own component of the neighbour graph), plus one case of 6 agents in a
-//! single connected component. The scaling cases run with `max_seconds = 60`.
+//! single connected component. The scaling cases run with `max_seconds = 60`. Then the
+//! fine-time aims of `benches/fine_time/`.
 //! Run: `cargo bench --bench synth` (release profile; `SYNTH_BENCH_PAPER=1`: the paper example
-//! and its scaling cases only). Prints a table; no assertions.
+//! and its scaling cases only; `SYNTH_BENCH_FINE=1`: the fine-time aims only). Prints a table;
+//! no assertions.
 
 use mitlc::synth::{synth, SynthOptions, SynthOutcome, SynthResult};
 use std::time::Instant;
@@ -207,8 +209,8 @@ fn agents_spec(paper: &str, s: i32, offsets: &[(i32, i32)]) -> String {
     out
 }
 
-fn main() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/specs");
+/// The `.mitlsys` files of a directory, sorted.
+fn spec_files(dir: &str) -> Vec<std::path::PathBuf> {
     let mut specs: Vec<_> = std::fs::read_dir(dir)
         .map(|d| {
             d.filter_map(|e| e.ok())
@@ -218,6 +220,32 @@ fn main() {
         })
         .unwrap_or_default();
     specs.sort();
+    specs
+}
+
+/// The fine-time aims of issue 24 (`benches/fine_time/`: their automata are too large for
+/// the snapshots of `specs/`), each with its `step` and `sample` written in it.
+fn fine_time() {
+    println!("\n### benches/fine_time/ (default options)\n");
+    print_header();
+    for p in spec_files(concat!(env!("CARGO_MANIFEST_DIR"), "/benches/fine_time")) {
+        let Ok(src) = std::fs::read_to_string(&p) else {
+            continue;
+        };
+        let name = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        print_row(&run(&name, &src, &SynthOptions::default()));
+    }
+}
+
+fn main() {
+    if std::env::var_os("SYNTH_BENCH_FINE").is_some() {
+        fine_time();
+        return;
+    }
+    let specs = spec_files(concat!(env!("CARGO_MANIFEST_DIR"), "/specs"));
 
     // `SYNTH_BENCH_PAPER=1`: only the paper example and the cases built from it.
     let paper_only = std::env::var_os("SYNTH_BENCH_PAPER").is_some();
@@ -238,6 +266,9 @@ fn main() {
             continue;
         }
         print_row(&run(&name, &src, &SynthOptions::default()));
+    }
+    if !paper_only {
+        fine_time();
     }
     if paper.is_empty() {
         println!("specs/paper_example.mitlsys not found: no scaling cases");
