@@ -755,7 +755,22 @@ fn subsumed_cycle(
     let mut buf = Vec::new();
     loop {
         let next = forest.next_to_expand();
-        if forest.look_due(next.is_none()) {
+        // A look is linear in the forest, so the deadline is looked at before it too.
+        let look = forest.look_due(next.is_none());
+        let stride = next.is_some_and(|i| u64::from(i).is_multiple_of(DEADLINE_STRIDE));
+        let n = forest.len();
+        if (look || stride) && budget.expired() {
+            // Millions of small allocations: released on another thread, as the
+            // exhaustive check does.
+            super::tba::release_later(forest);
+            return Err(Stopped::Time(n));
+        }
+        let est = node_bytes.saturating_mul(n as u64);
+        if stride && est > max_bytes {
+            super::tba::release_later(forest);
+            return Err(Stopped::Memory(est, n));
+        }
+        if look {
             if let Some(c) = forest.accepting_cycle(full) {
                 return Ok(Some((forest, c)));
             }
@@ -763,18 +778,9 @@ fn subsumed_cycle(
         let Some(i) = next else {
             return Ok(None);
         };
-        let n = forest.len();
         if n > max_states {
+            super::tba::release_later(forest);
             return Ok(None);
-        }
-        if (i as u64).is_multiple_of(DEADLINE_STRIDE) {
-            if budget.expired() {
-                return Err(Stopped::Time(n));
-            }
-            let est = node_bytes.saturating_mul(n as u64);
-            if est > max_bytes {
-                return Err(Stopped::Memory(est, n));
-            }
         }
         buf.clear();
         let node = forest.node(i).clone();
